@@ -1,0 +1,1 @@
+"""Vehicle and pose-source adapters, installed as ``gcs.adapters``."""
