@@ -91,8 +91,8 @@ class World:
         z = plant.truth().position[2]
         if self.state is FlightState.TAKING_OFF:
             err = self._takeoff_height - z
-            plant.set_command(BodyVelocityCommand(0.0, 0.0, max(-0.3, min(self.takeoff_speed_mps, 2.0 * err)), 0.0))
-            if abs(err) < 0.05:
+            plant.set_command(BodyVelocityCommand(0.0, 0.0, max(-0.3, min(self.takeoff_speed_mps, 1.2 * err)), 0.0))
+            if abs(err) < 0.05 and abs(plant.truth().velocity[2]) < 0.1:
                 self.state = FlightState.FLYING
                 self._cmd = BodyVelocityCommand.zero()
         elif self.state is FlightState.LANDING:
