@@ -1,0 +1,48 @@
+"""Safety rules applied in the GCS before anything is sent (DESIGN.md §8)."""
+
+from __future__ import annotations
+
+import math
+
+from gcs.mission.model import Geofence, Limits
+from gcs.types import BodyVelocityCommand, Vec3
+
+
+def limit_command(cmd: BodyVelocityCommand, limits: Limits) -> BodyVelocityCommand:
+    """Clamp to the mission's speed limits; a non-finite command becomes a hover."""
+    if not cmd.is_finite():
+        return BodyVelocityCommand.zero()
+    vx, vy = cmd.vx, cmd.vy
+    n = math.hypot(vx, vy)
+    if n > limits.max_xy_speed_mps:
+        s = limits.max_xy_speed_mps / n
+        vx, vy = vx * s, vy * s
+    vz = max(-limits.max_z_speed_mps, min(limits.max_z_speed_mps, cmd.vz))
+    r = max(-limits.max_yaw_rate_radps, min(limits.max_yaw_rate_radps, cmd.yaw_rate))
+    return BodyVelocityCommand(vx, vy, vz, r)
+
+
+def fence_command(cmd: BodyVelocityCommand, position: Vec3, yaw: float, fence: Geofence) -> BodyVelocityCommand:
+    """Remove any velocity component that points further out of the fence.
+
+    Inside the fence the command is unchanged; at or beyond a face, motion
+    across that face outward is zeroed (motion back inside is allowed).
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    w = [c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy, cmd.vz]
+    changed = False
+    for k in range(3):
+        if position[k] >= fence.max[k] and w[k] > 0.0:
+            w[k] = 0.0
+            changed = True
+        elif position[k] <= fence.min[k] and w[k] < 0.0:
+            w[k] = 0.0
+            changed = True
+    if not changed:
+        return cmd
+    return BodyVelocityCommand(c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], cmd.yaw_rate)
+
+
+def fence_breached(position: Vec3, fence: Geofence) -> bool:
+    """True when the vehicle is further outside than the breach margin: land."""
+    return not fence.contains(position, margin=fence.breach_margin_m)
