@@ -80,6 +80,7 @@ class TrialResult:
     protocol: str
     mission_time_s: float  # first segment start to last segment end
     segments: tuple[SegmentMetrics, ...] = field(default_factory=tuple)
+    reach_tolerance_m: float = NAN  # the protocol's, so tables can say "n/N at 0.5 m"
 
     @property
     def segments_total(self) -> int:
@@ -119,9 +120,8 @@ class TrialResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (NaN written as null)."""
         d = asdict(self)
-        d["segments"] = [{k: _nan_to_none(v) for k, v in s.items()} for s in d["segments"]]
-        d["mission_time_s"] = _nan_to_none(d["mission_time_s"])
-        return d
+        segments = [{k: _nan_to_none(v) for k, v in s.items()} for s in d.pop("segments")]
+        return {**{k: _nan_to_none(v) for k, v in d.items()}, "segments": segments}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "TrialResult":
@@ -135,8 +135,9 @@ class TrialResult:
             s["target_position"] = tuple(s["target_position"])
             segs.append(SegmentMetrics(**s))
         top = {k: v for k, v in d.items() if k != "segments"}
-        if top.get("mission_time_s") is None:
-            top["mission_time_s"] = NAN
+        for k in ("mission_time_s", "reach_tolerance_m"):
+            if top.get(k) is None:
+                top[k] = NAN
         return cls(**top, segments=tuple(segs))
 
 
@@ -282,6 +283,7 @@ def evaluate_trace(
     return TrialResult(
         controller=controller, scenario=scenario, trial=int(trial), seed=seed, wind=bool(wind),
         protocol=protocol.name, mission_time_s=float(mission), segments=tuple(segs),
+        reach_tolerance_m=protocol.reach_tolerance_m,
     )
 
 
