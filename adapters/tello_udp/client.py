@@ -1,0 +1,616 @@
+"""Tello SDK 2.0 client over UDP: a ``gcs.runtime.interfaces.Vehicle``.
+
+Sockets: commands leave from an EPHEMERAL local port (never 8889, so a drone
+and an emulator, or two drones, can share a host) to ``(host, 8889)``; state
+arrives on ``state_port`` (8890 on a real drone, which always sends there;
+0 = ephemeral for tests, then tell the emulator ``client.state_port``).
+
+Reply matching. The protocol has no sequence numbers, so the client enforces
+them itself:
+
+* one command in flight at a time (a lock), each attempt with its own
+  generation number and future;
+* a reply completes the pending attempt only if its shape fits the command
+  (``ok``/``error`` for control and manoeuvres, the bare-value pattern for
+  ``battery?`` etc.): a stray ``ok`` can never answer a read;
+* every reply-expecting datagram sent is counted until a reply comes back.
+  If an attempt times out its reply may still be in the air, so before a
+  *different* command is sent the client waits (up to ``late_reply_guard_s``)
+  for the outstanding replies; what arrives meanwhile is discarded and counted
+  as ``late_replies``. A re-send of the same command skips the wait: a late
+  reply to the first attempt means the same thing.
+
+Retries. ``command``, ``speed x`` and read commands are idempotent and are
+re-sent on timeout. ``takeoff``, ``land`` and moves are not: sending
+``forward 50`` twice flies 1 m. Before re-sending one the client asks the
+state stream (the drone's own height ``h``, yaw and ground speeds) whether
+the first attempt started: if the state shows the manoeuvre under way (or
+done) the reply was lost and nothing is re-sent; only when fresh state shows
+no sign of it after ``manoeuvre_start_s`` is the command assumed lost and
+sent again. If the drone answers a re-send with ``error Not joystick`` it is
+busy with the first attempt, and the client keeps waiting for that one.
+Limits: horizontal moves are judged from ``vgx``/``vgy``, so strong wind
+drift can look like motion; without fresh state no manoeuvre is re-sent.
+
+Streaming. After takeoff, ``rc a b c d`` goes out at ``rc_rate_hz`` from a
+latest-value-wins slot filled by ``send_velocity`` (non-blocking); a value
+older than ``velocity_hold_s`` is replaced by zero sticks. The rc stream is
+the keep-alive in flight; when it is off (on the ground, during manoeuvres)
+a harmless ``battery?`` goes out every ``keepalive_s`` if nothing else did.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gcs.adapters.tello_udp import protocol as P
+from gcs.runtime.interfaces import VehicleError, VehicleStatus
+from gcs.types import BodyVelocityCommand
+
+
+class _Clock(Protocol):
+    def now(self) -> float: ...
+
+
+class TelloClientConfig(BaseModel):
+    """Every timing and calibration constant of the Tello link (units in the names)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    host: str = "192.168.10.1"
+    command_port: int = Field(P.COMMAND_PORT, ge=1, le=65535)
+    local_host: str = "0.0.0.0"
+    local_port: int = Field(0, ge=0, le=65535, description="0 = ephemeral (default; never bind 8889)")
+    state_host: str = "0.0.0.0"
+    state_port: int = Field(P.STATE_PORT, ge=0, le=65535, description="the real drone sends to 8890; 0 = ephemeral")
+    k_stick_per_mps: float = Field(100.0, gt=0, description="rc stick units per m/s (calibrate per drone)")
+    k_yaw_stick_per_radps: float = Field(100.0 / 1.7, gt=0, description="rc yaw stick units per rad/s")
+    rc_rate_hz: float = Field(20.0, gt=0, le=100)
+    velocity_hold_s: float = Field(0.5, gt=0, description="a velocity older than this is streamed as zero")
+    keepalive_s: float = Field(5.0, gt=0, lt=15, description="harmless command when nothing was sent this long")
+    control_timeout_s: float = Field(1.5, gt=0)
+    read_timeout_s: float = Field(1.0, gt=0)
+    takeoff_timeout_s: float = Field(20.0, gt=0)
+    land_timeout_s: float = Field(15.0, gt=0)
+    move_base_timeout_s: float = Field(5.0, gt=0)
+    move_assumed_speed_mps: float = Field(0.5, gt=0, description="for the move timeout: base + distance / this")
+    turn_assumed_rate_dps: float = Field(45.0, gt=0)
+    attempts: int = Field(3, ge=1, description="tries for idempotent commands and for re-sending lost manoeuvres")
+    late_reply_guard_s: float = Field(1.0, ge=0, description="wait this long for a timed-out command's reply")
+    manoeuvre_start_s: float = Field(3.0, gt=0, description="fresh state showing no motion this long = command lost")
+    state_fresh_s: float = Field(0.5, gt=0)
+    airborne_h_cm: float = Field(20.0, gt=0, description="state h at or above this means airborne")
+    landed_h_cm: float = Field(5.0, ge=0, description="state h at or below this means on the ground")
+    activity_h_cm: float = Field(5.0, gt=0)
+    activity_yaw_deg: float = Field(3.0, gt=0)
+    activity_speed_dmps: float = Field(2.0, gt=0)
+
+
+@dataclass(slots=True)
+class _Attempt:
+    gen: int
+    command: P.ParsedCommand
+    text: str
+    future: asyncio.Future[str]
+
+
+class _CommandEndpoint(asyncio.DatagramProtocol):
+    def __init__(self, owner: "TelloVehicle") -> None:
+        self.owner = owner
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.owner._on_reply(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        self.owner.counters["socket_errors"] += 1
+
+
+class _StateEndpoint(asyncio.DatagramProtocol):
+    def __init__(self, owner: "TelloVehicle") -> None:
+        self.owner = owner
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.owner._on_state(data)
+
+
+class TelloVehicle:
+    """``async with TelloVehicle(config) as tello:`` enters SDK mode; exit stops rc and closes sockets."""
+
+    def __init__(self, config: TelloClientConfig | None = None, *, name: str = "tello", clock: _Clock | None = None) -> None:
+        self.config = config or TelloClientConfig()
+        self.name = name
+        self._clock = clock
+        self.counters: dict[str, int] = {
+            k: 0 for k in (
+                "commands_sent", "retries", "timeouts", "late_replies", "stray_replies", "rejected_replies",
+                "garbage_replies", "rc_sent", "keepalives", "state_received", "state_malformed",
+                "manoeuvre_resends", "lost_replies_confirmed_by_state", "socket_errors",
+            )
+        }
+        self.last_state_error: str | None = None
+        self._cmd_transport: asyncio.DatagramTransport | None = None
+        self._state_transport: asyncio.DatagramTransport | None = None
+        self._lock = asyncio.Lock()
+        self._gen = 0
+        self._attempt: _Attempt | None = None
+        self._unanswered = 0  # reply-expecting datagrams sent and not answered yet
+        self._late_window_open = False
+        self._answered = asyncio.Event()
+        self._last_text: str | None = None
+        self._last_send_t = -math.inf
+        self._last_heard_t: float | None = None
+        self._state: dict[str, float | str] = {}
+        self._state_t: float | None = None
+        self._state_listeners: list[Callable[[dict[str, float | str]], None]] = []
+        self._velocity = BodyVelocityCommand.zero()
+        self._velocity_t = -math.inf
+        self._rc_enabled = False
+        self._in_manoeuvre = False
+        self._flying = False
+        self._tasks: list[asyncio.Task[None]] = []
+
+    # ----------------------------------------------------------- lifecycle
+    def now(self) -> float:
+        return self._clock.now() if self._clock is not None else asyncio.get_running_loop().time()
+
+    @property
+    def local_port(self) -> int:
+        if self._cmd_transport is None:
+            raise RuntimeError("TelloVehicle is not open")
+        return self._cmd_transport.get_extra_info("sockname")[1]
+
+    @property
+    def state_port(self) -> int:
+        if self._state_transport is None:
+            raise RuntimeError("TelloVehicle is not open")
+        return self._state_transport.get_extra_info("sockname")[1]
+
+    async def open(self) -> None:
+        """Bind both sockets (no traffic yet). ``__aenter__`` = ``open`` + ``connect``."""
+        if self._cmd_transport is not None:
+            return
+        loop = asyncio.get_running_loop()
+        cfg = self.config
+        self._cmd_transport, _ = await loop.create_datagram_endpoint(
+            lambda: _CommandEndpoint(self), local_addr=(cfg.local_host, cfg.local_port)
+        )
+        try:
+            self._state_transport, _ = await loop.create_datagram_endpoint(
+                lambda: _StateEndpoint(self), local_addr=(cfg.state_host, cfg.state_port)
+            )
+        except OSError:
+            self._cmd_transport.close()
+            self._cmd_transport = None
+            raise
+
+    async def connect(self) -> None:
+        """Enter SDK mode (``command``, retried on garbage or silence) and start the background tasks."""
+        await self.open()
+        await self.command("command")
+        loop = asyncio.get_running_loop()
+        self._tasks = [loop.create_task(self._rc_loop()), loop.create_task(self._keepalive_loop())]
+
+    async def __aenter__(self) -> "TelloVehicle":
+        try:
+            await self.connect()
+        except BaseException:
+            await self.close()
+            raise
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    async def close(self) -> None:
+        self._rc_enabled = False
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            try:
+                await task
+            except asyncio.CancelledError:
+                pass
+        self._tasks = []
+        if self._attempt is not None and not self._attempt.future.done():
+            self._attempt.future.cancel()
+        for tr in (self._cmd_transport, self._state_transport):
+            if tr is not None:
+                tr.close()
+        self._cmd_transport = self._state_transport = None
+
+    # --------------------------------------------------------------- state
+    @property
+    def state(self) -> dict[str, float | str]:
+        """The last state datagram, parsed by key (a copy)."""
+        return dict(self._state)
+
+    def state_age(self, now: float | None = None) -> float | None:
+        if self._state_t is None:
+            return None
+        return (self.now() if now is None else now) - self._state_t
+
+    def on_state(self, listener: Callable[[dict[str, float | str]], None]) -> None:
+        self._state_listeners.append(listener)
+
+    def _state_fresh(self) -> bool:
+        age = self.state_age()
+        return age is not None and age <= self.config.state_fresh_s
+
+    def _on_state(self, data: bytes) -> None:
+        try:
+            values = P.parse_state(data)
+        except P.StateParseError as exc:
+            self.counters["state_malformed"] += 1
+            self.last_state_error = str(exc)
+            return
+        self.counters["state_received"] += 1
+        self._state = values
+        self._state_t = self.now()
+        self._last_heard_t = self._state_t
+        for listener in self._state_listeners:
+            try:
+                listener(values)
+            except Exception as exc:  # a listener's bug must not stop the reader
+                self.last_state_error = f"state listener {listener!r} failed: {exc!r}"
+
+    # ----------------------------------------------------- reply matching
+    def _on_reply(self, data: bytes, addr: tuple[str, int]) -> None:
+        self._last_heard_t = self.now()
+        if self._unanswered > 0:
+            self._unanswered -= 1
+            if self._unanswered == 0:
+                self._answered.set()
+        text = P.decode_reply(data)
+        attempt = self._attempt
+        pending = attempt is not None and not attempt.future.done()
+        if text is None:
+            self.counters["garbage_replies"] += 1
+            return
+        if not pending:
+            # nothing is waiting: a reply to a timed-out attempt, a duplicate, or a stray
+            self.counters["late_replies" if self._waiting_for_late else "stray_replies"] += 1
+            return
+        assert attempt is not None
+        if not P.is_valid_reply(attempt.command, text):
+            self.counters["rejected_replies"] += 1
+            return
+        attempt.future.set_result(text)
+
+    @property
+    def _waiting_for_late(self) -> bool:
+        return self._unanswered > 0 or self._late_window_open
+
+    def _send_raw(self, text: str) -> None:
+        if self._cmd_transport is None:
+            raise VehicleError(f"Tello {self.name}: not connected, cannot send {text!r}")
+        self._cmd_transport.sendto(text.encode("ascii"), (self.config.host, self.config.command_port))
+        self._last_send_t = self.now()
+
+    async def _drain_late_replies(self, text: str) -> None:
+        """Before a different command, let replies to timed-out attempts arrive (and discard them)."""
+        if self._unanswered <= 0 or text == self._last_text:
+            return
+        self._late_window_open = True
+        try:
+            remaining = self.config.late_reply_guard_s - (self.now() - self._last_send_t)
+            if remaining > 0:
+                self._answered.clear()
+                try:
+                    await asyncio.wait_for(self._answered.wait(), remaining)
+                except asyncio.TimeoutError:
+                    pass
+            self._unanswered = 0  # whatever is still missing is taken as lost
+        finally:
+            self._late_window_open = False
+
+    async def _attempt_once(self, text: str, parsed: P.ParsedCommand, timeout: float,
+                            give_up: Callable[[], bool] | None = None) -> str | None:
+        """Send once and wait for a matching reply; None on timeout (or when ``give_up()`` says so)."""
+        await self._drain_late_replies(text)
+        loop = asyncio.get_running_loop()
+        self._gen += 1
+        attempt = _Attempt(self._gen, parsed, text, loop.create_future())
+        self._attempt = attempt
+        self._send_raw(text)
+        self._unanswered += 1
+        self._answered.clear()
+        self._last_text = text
+        self.counters["commands_sent"] += 1
+        try:
+            if give_up is None:
+                return await asyncio.wait_for(asyncio.shield(attempt.future), timeout)
+            deadline = self.now() + timeout
+            while self.now() < deadline:
+                try:
+                    return await asyncio.wait_for(asyncio.shield(attempt.future), min(0.05, deadline - self.now()))
+                except asyncio.TimeoutError:
+                    if give_up():
+                        break
+            return None
+        except asyncio.TimeoutError:
+            return None
+        finally:
+            if not attempt.future.done():
+                attempt.future.cancel()
+                self.counters["timeouts"] += 1
+            self._attempt = None
+
+    # ------------------------------------------------------------ commands
+    def _timeout_for(self, parsed: P.ParsedCommand) -> float:
+        cfg = self.config
+        K = P.CommandKind
+        if parsed.kind is K.READ:
+            return cfg.read_timeout_s
+        if parsed.kind is K.TAKEOFF:
+            return cfg.takeoff_timeout_s
+        if parsed.kind is K.LAND:
+            return cfg.land_timeout_s
+        if parsed.kind is K.MOVE:
+            return cfg.move_base_timeout_s + parsed.args[0] / 100.0 / cfg.move_assumed_speed_mps
+        if parsed.kind is K.TURN:
+            return cfg.move_base_timeout_s + parsed.args[0] / cfg.turn_assumed_rate_dps
+        return cfg.control_timeout_s
+
+    async def command(self, text: str, *, timeout: float | None = None, attempts: int | None = None) -> str:
+        """Send an idempotent command (control or read), re-sending on silence; returns the reply.
+
+        Raises VehicleError on an ``error``/``out of range`` reply or when all attempts time out.
+        Manoeuvres go through ``takeoff``/``land``/``move``/``rotate`` instead.
+        """
+        parsed = P.parse_command(text)
+        if parsed.kind not in (P.CommandKind.CONTROL, P.CommandKind.READ):
+            raise ValueError(f"{text!r} is a {parsed.kind.value} command; use the matching method, not command()")
+        tries = attempts or self.config.attempts
+        wait = timeout or self._timeout_for(parsed)
+        async with self._lock:
+            for i in range(tries):
+                if i:
+                    self.counters["retries"] += 1
+                reply = await self._attempt_once(text, parsed, wait)
+                if reply is None:
+                    continue
+                if P.is_error(reply):
+                    raise VehicleError(f"Tello {self.name}: {text!r} refused: {reply!r}")
+                return reply
+        raise VehicleError(f"Tello {self.name}: no valid reply to {text!r} after {tries} attempts of {wait:.1f} s")
+
+    async def query(self, text: str) -> str:
+        """A read command (``battery?`` ...): the bare value as text."""
+        return await self.command(text)
+
+    async def _manoeuvre(self, text: str, started: Callable[[dict[str, float | str], dict[str, float | str]], bool],
+                         done: Callable[[dict[str, float | str]], bool]) -> None:
+        """Run a non-idempotent command exactly once (see the module docstring)."""
+        parsed = P.parse_command(text)
+        timeout = self._timeout_for(parsed)
+        async with self._lock:
+            self._in_manoeuvre = True
+            try:
+                for i in range(self.config.attempts):
+                    before = dict(self._state)
+                    t_sent = self.now()
+                    seen: dict[str, bool] = {"moved": False}
+
+                    def give_up() -> bool:
+                        # fresh state and still no sign of motion after manoeuvre_start_s: lost command
+                        if self._state and before and started(before, self._state):
+                            seen["moved"] = True
+                        return (not seen["moved"] and self._state_fresh() and bool(before)
+                                and self.now() - t_sent > self.config.manoeuvre_start_s)
+
+                    reply = await self._attempt_once(text, parsed, timeout, give_up)
+                    while reply is not None and reply.startswith("error Not joystick") and i > 0:
+                        # busy with our earlier attempt: its own reply is still to come
+                        reply = await self._attempt_once_wait_only(parsed, text, timeout)
+                    if reply is not None:
+                        if P.is_ok(reply):
+                            return
+                        raise VehicleError(f"Tello {self.name}: {text!r} refused: {reply!r}")
+                    now_state = self._state
+                    if self._state_fresh() and (seen["moved"] or (before and started(before, now_state))):
+                        if done(now_state) or seen["moved"]:
+                            self.counters["lost_replies_confirmed_by_state"] += 1
+                            await self._wait_state(done, timeout)
+                            return
+                    if not self._state_fresh() or not before:
+                        raise VehicleError(
+                            f"Tello {self.name}: no reply to {text!r} within {timeout:.1f} s and no fresh state "
+                            "to tell whether it ran; not re-sending a non-idempotent command"
+                        )
+                    self.counters["manoeuvre_resends"] += 1
+                raise VehicleError(f"Tello {self.name}: {text!r} not confirmed after {self.config.attempts} attempts")
+            finally:
+                self._in_manoeuvre = False
+
+    async def _attempt_once_wait_only(self, parsed: P.ParsedCommand, text: str, timeout: float) -> str | None:
+        """Wait for a reply without sending (the drone is still executing an earlier attempt)."""
+        loop = asyncio.get_running_loop()
+        self._gen += 1
+        attempt = _Attempt(self._gen, parsed, text, loop.create_future())
+        self._attempt = attempt
+        try:
+            return await asyncio.wait_for(asyncio.shield(attempt.future), timeout)
+        except asyncio.TimeoutError:
+            return None
+        finally:
+            attempt.future.cancel()
+            self._attempt = None
+
+    async def _wait_state(self, done: Callable[[dict[str, float | str]], bool], timeout: float) -> None:
+        """After a lost reply: wait until the state shows the manoeuvre finished."""
+        deadline = self.now() + timeout
+        while self.now() < deadline:
+            if self._state_fresh() and done(self._state):
+                return
+            await asyncio.sleep(0.05)
+        raise VehicleError(f"Tello {self.name}: manoeuvre under way but state never showed it finished")
+
+    # ---------------------------------------------------- Vehicle interface
+    async def takeoff(self) -> None:
+        cfg = self.config
+        self._rc_enabled = False
+
+        def started(before: dict, now: dict) -> bool:
+            return _num(now, "h") - _num(before, "h") >= cfg.activity_h_cm
+
+        def done(now: dict) -> bool:
+            return _num(now, "h") >= cfg.airborne_h_cm and abs(_num(now, "vgz")) <= 1
+
+        await self._manoeuvre("takeoff", started, done)
+        self._flying = True
+        self._velocity = BodyVelocityCommand.zero()
+        self._velocity_t = self.now()
+        self._rc_enabled = True
+
+    async def land(self) -> None:
+        cfg = self.config
+        self._rc_enabled = False
+
+        def started(before: dict, now: dict) -> bool:
+            return _num(before, "h") - _num(now, "h") >= cfg.activity_h_cm or _num(now, "h") <= cfg.landed_h_cm
+
+        def done(now: dict) -> bool:
+            return _num(now, "h") <= cfg.landed_h_cm
+
+        await self._manoeuvre("land", started, done)
+        self._flying = False
+
+    async def move(self, verb: str, distance_cm: int) -> None:
+        """``up/down/left/right/forward/back x`` (20..500 cm), once."""
+        if verb not in P.MOVE_VERBS:
+            raise ValueError(f"move verb must be one of {P.MOVE_VERBS}, got {verb!r}")
+        cfg = self.config
+        vertical = verb in ("up", "down")
+        expected_dh = distance_cm if verb == "up" else -distance_cm if verb == "down" else 0
+        h0 = [None]
+
+        def started(before: dict, now: dict) -> bool:
+            if vertical:
+                return abs(_num(now, "h") - _num(before, "h")) >= cfg.activity_h_cm
+            return _speed_dmps(now) - _speed_dmps(before) >= cfg.activity_speed_dmps
+
+        def done(now: dict) -> bool:
+            if h0[0] is None:
+                return _speed_dmps(now) <= 1
+            return abs(_num(now, "h") - (h0[0] + expected_dh)) <= 10 and _speed_dmps(now) <= 1
+
+        if vertical and self._state:
+            h0[0] = _num(self._state, "h")
+        await self._run_with_rc_paused(self._manoeuvre(f"{verb} {int(distance_cm)}", started, done))
+
+    async def rotate(self, verb: str, degrees: int) -> None:
+        """``cw/ccw x`` (1..360 deg), once. cw is clockwise seen from above (yaw decreasing in our frame)."""
+        if verb not in P.TURN_VERBS:
+            raise ValueError(f"rotate verb must be one of {P.TURN_VERBS}, got {verb!r}")
+        cfg = self.config
+
+        def started(before: dict, now: dict) -> bool:
+            d = (_num(now, "yaw") - _num(before, "yaw") + 180.0) % 360.0 - 180.0
+            return abs(d) >= cfg.activity_yaw_deg
+
+        def done(now: dict) -> bool:
+            return True
+
+        await self._run_with_rc_paused(self._manoeuvre(f"{verb} {int(degrees)}", started, done))
+
+    async def _run_with_rc_paused(self, coro) -> None:  # type: ignore[no-untyped-def]
+        was = self._rc_enabled
+        self._rc_enabled = False
+        try:
+            await coro
+        finally:
+            self._rc_enabled = was
+
+    async def emergency(self) -> None:
+        """Motors off now. Bypasses the command lock (it must not queue behind a 20 s takeoff)."""
+        self._rc_enabled = False
+        self._flying = False
+        attempt = self._attempt
+        if attempt is not None and not attempt.future.done():
+            attempt.future.set_exception(VehicleError(f"Tello {self.name}: emergency stop while {attempt.text!r} was pending"))
+        for _ in range(2):  # best effort over a lossy link; repeating is harmless (motors already off)
+            self._send_raw("emergency")
+            self.counters["commands_sent"] += 1
+            await asyncio.sleep(0.02)
+
+    def send_velocity(self, cmd: BodyVelocityCommand) -> None:
+        """Latest value wins; the rc task streams it. Never blocks."""
+        self._velocity = cmd if cmd.is_finite() else BodyVelocityCommand.zero()
+        self._velocity_t = self.now()
+
+    async def hold(self) -> None:
+        self.send_velocity(BodyVelocityCommand.zero())
+        if self._rc_enabled and self._cmd_transport is not None:
+            self._send_raw(P.format_rc((0, 0, 0, 0)))
+            self.counters["rc_sent"] += 1
+
+    def sticks(self, cmd: BodyVelocityCommand | None = None) -> tuple[int, int, int, int]:
+        """Stick values for ``cmd`` (default: what the rc stream would send now)."""
+        if cmd is None:
+            fresh = self.now() - self._velocity_t <= self.config.velocity_hold_s
+            cmd = self._velocity if fresh else BodyVelocityCommand.zero()
+        return P.velocity_to_sticks(cmd, self.config.k_stick_per_mps, self.config.k_yaw_stick_per_radps)
+
+    async def status(self) -> VehicleStatus:
+        now = self.now()
+        bat: float | None = None
+        if "bat" in self._state and self._state_fresh():
+            bat = _num(self._state, "bat")
+        elif self._cmd_transport is not None:
+            try:
+                bat = float(await self.query("battery?"))
+            except VehicleError:
+                bat = None
+        age = None if self._last_heard_t is None else now - self._last_heard_t
+        return VehicleStatus(
+            connected=age is not None and age < 2.0,
+            battery_pct=bat,
+            flying=self._flying,
+            armed=self._flying,
+            link_age_s=age,
+            mode="rc" if self._rc_enabled else "sdk",
+            extra={**self.counters, "state_age_s": self.state_age() if self._state_t is not None else -1.0},
+        )
+
+    # --------------------------------------------------- background tasks
+    async def _rc_loop(self) -> None:
+        period = 1.0 / self.config.rc_rate_hz
+        loop = asyncio.get_running_loop()
+        next_t = loop.time()
+        while True:
+            next_t += period
+            delay = next_t - loop.time()
+            if delay < -period:  # fell behind (e.g. a stalled loop): don't burst to catch up
+                next_t = loop.time()
+                delay = 0.0
+            await asyncio.sleep(max(0.0, delay))
+            if self._rc_enabled and not self._in_manoeuvre and self._cmd_transport is not None:
+                self._send_raw(P.format_rc(self.sticks()))
+                self.counters["rc_sent"] += 1
+
+    async def _keepalive_loop(self) -> None:
+        cfg = self.config
+        while True:
+            await asyncio.sleep(min(1.0, cfg.keepalive_s / 2))
+            if self._rc_enabled or self._lock.locked():
+                continue
+            if self.now() - self._last_send_t >= cfg.keepalive_s:
+                self.counters["keepalives"] += 1
+                try:
+                    await self.query("battery?")
+                except VehicleError:
+                    pass
+
+
+def _num(state: dict[str, float | str], key: str, default: float = 0.0) -> float:
+    v = state.get(key, default)
+    return v if isinstance(v, float) else default
+
+
+def _speed_dmps(state: dict[str, float | str]) -> float:
+    return math.hypot(_num(state, "vgx"), _num(state, "vgy"))
