@@ -1,0 +1,307 @@
+"""Live rerun traces of a flight: 3D scene plus time series on one timeline.
+
+Entity layout (all on the ``flight_time`` timeline, seconds since run start):
+
+    world                      static: Z-up view coordinates
+    world/vehicle              Points3D, one sample per tick (measured position)
+    world/vehicle/heading      Arrows3D from the vehicle along its yaw, one per tick
+    world/truth                Points3D ground truth, one per tick when the tick has it
+    world/reference            Points3D approach reference p_r, one per tick
+    world/trail                LineStrips3D of the last ``trail_len`` positions, one per batch
+    world/waypoints            Points3D of every waypoint seen so far (labelled), on segment_start
+    world/target               Points3D active target, on segment_start
+    world/target/radii         Ellipsoids3D spheres of the terminal radii (``radii`` argument), on segment_start
+    series/e_pos, series/e_yaw, series/speed, series/fade, series/pose_age   Scalars, one per tick
+    series/mode                Scalars: 0 = T, 1 = C, 2 = S, 3 = HOLD, -1 = other ("-"), one per tick
+    series/command             Scalars [vx, vy, vz, yaw_rate] (body FLU), one per tick
+    series/bias                Scalars [x, y, z] persistent-bias estimate, one per tick
+    events                     TextLog: every mission event and every mode change
+
+The control loop only offers records to a bounded queue; a worker thread
+collects them for ``batch_s`` and sends each entity as one column
+(``send_columns``), so the per-tick cost in the loop is a queue put.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import uuid
+from collections import deque
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from gcs.telemetry._queue import BoundedHandoff
+from gcs.telemetry.base import Event, TickRecord
+
+TIMELINE = "flight_time"
+MODE_CODES = {"T": 0.0, "C": 1.0, "S": 2.0, "HOLD": 3.0}
+PER_TICK_ENTITIES = (
+    "world/vehicle",
+    "world/vehicle/heading",
+    "world/reference",
+    "series/e_pos",
+    "series/e_yaw",
+    "series/speed",
+    "series/fade",
+    "series/pose_age",
+    "series/mode",
+    "series/command",
+    "series/bias",
+)
+RerunMode = Literal["spawn", "serve", "save"]
+
+
+class RerunSinkError(RuntimeError):
+    """The rerun sink could not start (no viewer to spawn, unwritable path, ...)."""
+
+
+def default_blueprint() -> Any:
+    """3D scene on the left; error, speed, command, mode/fade and bias plots on the right; events below."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="scene", origin="/world"),
+                rrb.TextLogView(name="events", origin="/events"),
+                row_shares=[4, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="position / yaw error", contents=["/series/e_pos", "/series/e_yaw"]),
+                rrb.TimeSeriesView(name="speed [m/s]", origin="/series/speed"),
+                rrb.TimeSeriesView(name="command (body FLU)", origin="/series/command"),
+                rrb.TimeSeriesView(name="mode (T0 C1 S2 HOLD3) / fade", contents=["/series/mode", "/series/fade"]),
+                rrb.TimeSeriesView(name="bias estimate [m/s]", origin="/series/bias"),
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=False,
+    )
+
+
+class RerunSink:
+    """Telemetry sink streaming to a rerun viewer (``spawn``), a gRPC server (``serve``) or an .rrd file (``save``).
+
+    ``radii`` maps a name to a radius (m) drawn as a sphere around every active
+    target, e.g. ``{"r_settle": 0.15, "r_in": 0.5}`` from the controller preset.
+    """
+
+    name = "rerun"
+
+    def __init__(
+        self,
+        mode: RerunMode,
+        path: Path | None = None,
+        *,
+        run_id: str = "",
+        radii: dict[str, float] | None = None,
+        waypoints: list[tuple[float, float, float]] | None = None,
+        grpc_port: int | None = None,
+        trail_len: int = 400,
+        batch_s: float = 0.1,
+        queue_size: int = 8192,
+        lossless: bool = False,
+        application_id: str = "gcs",
+    ) -> None:
+        if mode not in ("spawn", "serve", "save"):
+            raise ValueError(f"rerun mode must be spawn, serve or save, got {mode!r}")
+        if mode == "save" and path is None:
+            raise ValueError("rerun mode 'save' needs a path for the .rrd file")
+        self.mode = mode
+        self.path = Path(path) if path is not None else None
+        self.run_id = run_id
+        self.radii = dict(radii or {})
+        self._initial_waypoints = list(waypoints or [])
+        self.grpc_port = grpc_port
+        self.trail_len = trail_len
+        self.batch_s = batch_s
+        self._queue_size = queue_size
+        self._lossless = lossless
+        self.application_id = application_id
+        self._q: BoundedHandoff | None = None
+        self._thread: threading.Thread | None = None
+        self._rec: Any = None
+        self.server_uri: str | None = None
+        self.worker_error: str | None = None
+        self.ticks_logged = 0
+
+    # --- TelemetrySink -------------------------------------------------------
+    @property
+    def dropped(self) -> int:
+        return self._q.dropped if self._q is not None else 0
+
+    def on_tick(self, rec: TickRecord) -> None:
+        if self._q is not None:
+            self._q.offer(rec)
+
+    def on_event(self, ev: Event) -> None:
+        if self._q is not None:
+            self._q.offer(ev)
+
+    async def __aenter__(self) -> "RerunSink":
+        await asyncio.to_thread(self._open)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await asyncio.to_thread(self._close)
+
+    # --- worker --------------------------------------------------------------
+    def _open(self) -> None:
+        import rerun as rr
+
+        rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4())
+        blueprint = default_blueprint()
+        try:
+            if self.mode == "save":
+                assert self.path is not None
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                rec.save(self.path, default_blueprint=blueprint)
+            elif self.mode == "serve":
+                self.server_uri = rec.serve_grpc(grpc_port=self.grpc_port, default_blueprint=blueprint)
+            else:
+                rec.spawn(default_blueprint=blueprint)
+        except Exception as exc:
+            raise RerunSinkError(f"rerun {self.mode}: {type(exc).__name__}: {exc}") from None
+        if self.run_id:
+            rec.send_recording_name(self.run_id)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("series/command", rr.SeriesLines(names=["vx", "vy", "vz", "yaw_rate"]), static=True)
+        rec.log("series/bias", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+        rec.log("series/mode", rr.SeriesLines(names=["mode"]), static=True)
+        self._rec = rec
+        self._q = BoundedHandoff(self._queue_size, lossless=self._lossless)
+        self._waypoints: list[tuple[float, float, float]] = []
+        self._waypoint_labels: list[str] = []
+        for wp in self._initial_waypoints:
+            self._add_waypoint(tuple(wp), f"wp{len(self._waypoints)}")  # type: ignore[arg-type]
+        self._trail: deque[tuple[float, float, float]] = deque(maxlen=self.trail_len)
+        self._last_mode: str | None = None
+        self._thread = threading.Thread(target=self._worker, name="rerun-sink", daemon=True)
+        self._thread.start()
+
+    def _close(self) -> None:
+        if self._thread is None or self._q is None:
+            return
+        self._q.close()
+        self._thread.join()
+        self._thread = None
+        try:
+            self._rec.flush()
+        finally:
+            if self.mode == "save":
+                self._rec.disconnect()
+
+    def _worker(self) -> None:
+        assert self._q is not None
+        while True:
+            items, stopped = self._q.take(timeout=self.batch_s)
+            try:
+                self._send(items)
+            except Exception as exc:  # never let a rerun hiccup stop the worker
+                self.worker_error = f"{type(exc).__name__}: {exc}"
+            if stopped:
+                return
+
+    def _send(self, items: list[TickRecord | Event]) -> None:
+        ticks: list[TickRecord] = []
+        for item in items:
+            if isinstance(item, TickRecord):
+                ticks.append(item)
+            else:
+                self._send_ticks(ticks)  # keep ticks before an event ahead of it
+                ticks = []
+                self._send_event(item)
+        self._send_ticks(ticks)
+
+    def _send_ticks(self, ticks: list[TickRecord]) -> None:
+        if not ticks:
+            return
+        import rerun as rr
+
+        rec = self._rec
+        n = len(ticks)
+        t = np.fromiter((r.t for r in ticks), float, n)
+        pos = np.array([r.position for r in ticks], dtype=float)
+        yaw = np.fromiter((r.yaw for r in ticks), float, n)
+        vel = np.array([r.velocity for r in ticks], dtype=float)
+        idx = [rr.TimeColumn(TIMELINE, duration=t)]
+        heading = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)]) * 0.3
+        rec.send_columns("world/vehicle", idx, rr.Points3D.columns(positions=pos, radii=np.full(n, 0.04)))
+        rec.send_columns("world/vehicle/heading", idx, rr.Arrows3D.columns(vectors=heading, origins=pos))
+        rec.send_columns(
+            "world/reference", idx, rr.Points3D.columns(positions=np.array([r.reference for r in ticks], dtype=float))
+        )
+        with_truth = [i for i, r in enumerate(ticks) if r.true_position is not None]
+        if with_truth:
+            truth = np.array([ticks[i].true_position for i in with_truth], dtype=float)
+            rec.send_columns(
+                "world/truth", [rr.TimeColumn(TIMELINE, duration=t[with_truth])], rr.Points3D.columns(positions=truth)
+            )
+        scalars = {
+            "series/e_pos": np.fromiter((r.e_pos for r in ticks), float, n),
+            "series/e_yaw": np.fromiter((r.e_yaw for r in ticks), float, n),
+            "series/speed": np.linalg.norm(vel, axis=1),
+            "series/fade": np.fromiter((r.fade for r in ticks), float, n),
+            "series/pose_age": np.fromiter((r.pose_age for r in ticks), float, n),
+            "series/mode": np.fromiter((MODE_CODES.get(r.mode, -1.0) for r in ticks), float, n),
+        }
+        for entity, values in scalars.items():
+            rec.send_columns(entity, idx, rr.Scalars.columns(scalars=values))
+        rec.send_columns("series/command", idx, rr.Scalars.columns(scalars=np.array([r.command for r in ticks], dtype=float)))
+        rec.send_columns("series/bias", idx, rr.Scalars.columns(scalars=np.array([r.bias for r in ticks], dtype=float)))
+
+        for r in ticks:  # mode switches go to the event log, at the tick they happened
+            if r.mode != self._last_mode:
+                if self._last_mode is not None:
+                    rec.set_time(TIMELINE, duration=r.t)
+                    rec.log("events", rr.TextLog(f"mode {self._last_mode} -> {r.mode} (e_pos {r.e_pos:.3f} m)", level="DEBUG"))
+                self._last_mode = r.mode
+        self._trail.extend(map(tuple, pos))  # type: ignore[arg-type]
+        rec.set_time(TIMELINE, duration=float(t[-1]))
+        rec.log("world/trail", rr.LineStrips3D([list(self._trail)], radii=0.01))
+        self.ticks_logged += n
+
+    def _add_waypoint(self, p: tuple[float, float, float], label: str) -> bool:
+        if any(np.allclose(p, q, atol=1e-6) for q in self._waypoints):
+            return False
+        self._waypoints.append(p)
+        self._waypoint_labels.append(label)
+        return True
+
+    def _send_event(self, ev: Event) -> None:
+        import rerun as rr
+
+        rec = self._rec
+        rec.set_time(TIMELINE, duration=ev.t)
+        level = "WARN" if ev.kind in ("stale_pose", "hold") else ("ERROR" if ev.kind == "abort" else "INFO")
+        details = ", ".join(f"{k}={v}" for k, v in ev.data.items())
+        rec.log("events", rr.TextLog(f"{ev.kind} {details}".strip(), level=level))
+        if ev.kind != "segment_start":
+            return
+        try:
+            target = tuple(float(c) for c in ev.data["target"])
+            assert len(target) == 3
+        except (KeyError, TypeError, ValueError, AssertionError):
+            rec.log("events", rr.TextLog(f"segment_start without a usable target: {ev.data!r}", level="WARN"))
+            return
+        label = str(ev.data.get("label") or f"wp{ev.data.get('waypoint', len(self._waypoints))}")
+        if self._add_waypoint(target, label) or len(self._waypoints) == 1:  # type: ignore[arg-type]
+            rec.log(
+                "world/waypoints",
+                rr.Points3D(self._waypoints, labels=self._waypoint_labels, radii=0.03, colors=[200, 200, 200]),
+            )
+        rec.log("world/target", rr.Points3D([target], radii=0.06, colors=[255, 80, 80], labels=[label]))
+        if self.radii:
+            rec.log(
+                "world/target/radii",
+                rr.Ellipsoids3D(
+                    centers=[target] * len(self.radii),
+                    radii=list(self.radii.values()),
+                    labels=list(self.radii.keys()),
+                    fill_mode="MajorWireframe",
+                ),
+            )

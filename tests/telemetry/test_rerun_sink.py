@@ -1,0 +1,91 @@
+"""A saved recording read back with rerun's own reader: entity paths, one sample per tick."""
+
+from __future__ import annotations
+
+import asyncio
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from gcs.telemetry.base import Event, TickRecord
+from gcs.telemetry.rerun_sink import PER_TICK_ENTITIES, TIMELINE, RerunSink
+from gcs.telemetry.synthetic import SyntheticMission, synthetic_flight
+
+
+def _record(path: Path, stream, **kw) -> RerunSink:
+    async def main() -> RerunSink:
+        sink = RerunSink("save", path, run_id="r1", radii={"r_settle": 0.15, "r_in": 0.5}, lossless=True, **kw)
+        async with sink:
+            for item in stream:
+                (sink.on_tick if isinstance(item, TickRecord) else sink.on_event)(item)
+                await asyncio.sleep(0)
+        return sink
+
+    return asyncio.run(main())
+
+
+def _read(path: Path) -> tuple[dict[str, list[float]], dict[str, int], list[str]]:
+    """Per entity: flight_time values of its temporal rows, and its static row count."""
+    times: dict[str, list[float]] = defaultdict(list)
+    static: dict[str, int] = defaultdict(int)
+    reader = RrdReader(path)
+    texts: list[str] = []
+    for chunk in reader.stream():
+        batch = chunk.to_record_batch()
+        if chunk.is_static:
+            static[chunk.entity_path] += chunk.num_rows
+            continue
+        if TIMELINE not in batch.schema.names:
+            continue
+        col = batch.column(TIMELINE).cast("int64").to_numpy()
+        times[chunk.entity_path].extend((col / 1e9).tolist())
+        if chunk.entity_path == "/events":
+            texts.extend(str(s) for row in batch.column("TextLog:text").to_pylist() for s in row)
+    return times, static, texts
+
+
+def test_saved_recording_has_entities_and_one_sample_per_tick(tmp_path: Path) -> None:
+    mission = SyntheticMission(segment_s=2.0, waypoints=((1.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.0, 1.0, 1.5)))
+    stream = list(synthetic_flight("r1", mission, seed=4))
+    ticks = [x for x in stream if isinstance(x, TickRecord)]
+    path = tmp_path / "run.rrd"
+    sink = _record(path, stream, batch_s=0.05)
+    assert sink.worker_error is None and sink.dropped == 0 and sink.ticks_logged == len(ticks) == 120
+
+    reader = RrdReader(path)
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1  # the default layout travels with it
+    times, static, texts = _read(path)
+    tick_t = np.array([r.t for r in ticks])
+    for entity in (*PER_TICK_ENTITIES, "world/truth"):
+        got = np.sort(np.array(times["/" + entity]))
+        assert len(got) == len(ticks), entity
+        np.testing.assert_allclose(got, tick_t, atol=1e-6, err_msg=entity)
+    assert static["/world"] == 1
+    # scene furniture logged on segment changes, not per tick
+    assert len(times["/world/target"]) == 3 and len(times["/world/target/radii"]) == 3
+    assert len(times["/world/waypoints"]) == 3
+    assert 1 <= len(times["/world/trail"]) < len(ticks)
+    kinds = [e.kind for e in stream if isinstance(e, Event)]
+    assert sum(any(tx.startswith(k) for k in kinds) for tx in texts) >= len(kinds)
+    assert any(tx.startswith("mode T -> C") for tx in texts)
+
+
+def test_bad_event_payload_is_logged_not_fatal(tmp_path: Path) -> None:
+    stream = list(synthetic_flight("r1", SyntheticMission(segment_s=0.5, waypoints=((1.0, 0.0, 1.0),))))
+    stream.insert(3, Event(0.0, "r1", "segment_start", {"segment": 9, "target": "nowhere"}))
+    path = tmp_path / "bad.rrd"
+    sink = _record(path, stream)
+    assert sink.worker_error is None
+    times, _, texts = _read(path)
+    assert any("without a usable target" in tx for tx in texts)
+    assert len(times["/world/vehicle"]) == 10
+
+
+def test_save_needs_a_path() -> None:
+    with pytest.raises(ValueError, match="needs a path"):
+        RerunSink("save")
+    with pytest.raises(ValueError, match="spawn, serve or save"):
+        RerunSink("print")  # type: ignore[arg-type]
