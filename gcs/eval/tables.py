@@ -70,11 +70,24 @@ class Table:
     def to_rich(self):
         from rich.table import Table as RichTable
 
-        t = RichTable(title=self.title, caption="\n".join(self.notes) or None, caption_justify="left")
+        from rich import box
+        from rich.text import Text
+
+        rows = self.text_rows()
+        t = RichTable(
+            title=Text(self.title, style="bold"), caption=Text("\n".join(self.notes)) if self.notes else None,
+            caption_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1), collapse_padding=True, pad_edge=False,
+        )
         for i, c in enumerate(self.columns):
-            t.add_column(c, justify="left" if i == 0 else "right")
-        for r in self.text_rows():
-            t.add_row(*r)
+            # Headers are pre-wrapped at spaces to the column's data width, so a
+            # wide table stays narrow; numbers are never cut, long text folds.
+            prose = i == 0 or any(isinstance(r[i], str) and any(ch.isalpha() for ch in r[i]) for r in self.rows)
+            data = max((len(r[i]) for r in rows), default=1)
+            width = max(min(data, 18 if prose else data), max(len(w) for w in c.split()))
+            t.add_column(Text(_wrap_words(c, width)), justify="left" if prose else "right",
+                         min_width=width, overflow="fold")
+        for r in rows:
+            t.add_row(*(Text(x) for x in r))
         return t
 
     def to_csv(self, path: str | Path) -> Path:
@@ -97,6 +110,16 @@ class Table:
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
+
+
+def _wrap_words(text: str, width: int) -> str:
+    lines: list[str] = []
+    for word in text.split():
+        if lines and len(lines[-1]) + 1 + len(word) <= width:
+            lines[-1] += " " + word
+        else:
+            lines.append(word)
+    return "\n".join(lines)
 
 
 def _missing(v: Cell) -> bool:
@@ -133,8 +156,7 @@ def phase1_table(results: Iterable[TrialResult], protocol: Protocol | None = Non
     results = list(results)
     columns = [
         "Controller", "Wind mean [m]", "Wind std [m]", "No-wind mean [m]", "No-wind std [m]",
-        "Time-to-reach wind [s]", "Time-to-reach no-wind [s]", "Late yaw wind [rad]", "Late yaw no-wind [rad]",
-        "Reached wind", "Reached no-wind",
+        "Reach time [s]", "Yaw [rad]", "Reached wind", "Reached no-wind",
     ]
     rows: list[list[Cell]] = []
     for name, group in group_results(results, lambda r: r.controller).items():
@@ -144,9 +166,7 @@ def phase1_table(results: Iterable[TrialResult], protocol: Protocol | None = Non
         cm, cs = late_stage_stats(calm)
         rows.append([
             name, wm, ws, cm, cs,
-            nanmean(s.time_to_reach_s for s in wind if s.reached),
-            nanmean(s.time_to_reach_s for s in calm if s.reached),
-            late_yaw_stats(wind)[0], late_yaw_stats(calm)[0],
+            nanmean(s.time_to_reach_s for s in wind if s.reached), late_yaw_stats(wind)[0],
             _fraction(*reach_counts(wind)), _fraction(*reach_counts(calm)),
         ])
     wind_scenarios = sorted({r.scenario for r in results if r.wind})
@@ -157,8 +177,11 @@ def phase1_table(results: Iterable[TrialResult], protocol: Protocol | None = Non
         "trials per controller (wind / no wind): "
         + ", ".join(f"{c} {trials[(c, True)]}/{trials[(c, False)]}" for c in dict.fromkeys(r.controller for r in results))
     )
-    notes.append(f"time-to-reach: first e_p <= {_tolerance_text(results)}, mean over reached segments")
-    digits = {c: 4 for c in columns[1:5]} | {c: 2 for c in columns[5:7]}
+    notes.append(
+        f"reach time: first e_p <= {_tolerance_text(results)}, mean over reached wind segments; "
+        "yaw: late-stage mean wrapped yaw error under wind"
+    )
+    digits = {c: 4 for c in columns[1:5]} | {"Reach time [s]": 2}
     return Table("Phase I: late-stage position error", columns, rows, notes, digits)
 
 
@@ -167,8 +190,7 @@ def stage_a_table(results: Iterable[TrialResult], protocol: Protocol | None = No
     results = list(results)
     columns = [
         "Controller", "Trials", f"Reached at {_tolerance_text(results)}", "Reach time [s]",
-        "Terminal pos err [m]", "Terminal yaw err [rad]", "Mean overshoot [m]", "Peak overshoot [m]",
-        "Hold RMS speed [m/s]",
+        "Pos err [m]", "Yaw err [rad]", "Overshoot mean [m]", "Overshoot peak [m]", "Hold RMS speed [m/s]",
     ]
     rows: list[list[Cell]] = []
     for name, group in group_results(results, lambda r: r.controller).items():
@@ -182,6 +204,7 @@ def stage_a_table(results: Iterable[TrialResult], protocol: Protocol | None = No
             hold_rms(segs),
         ])
     notes = _protocol_notes(results, protocol)
+    notes.append("pos/yaw err: terminal (mean over the last window of each segment), mean over segments")
     notes.append("overshoot: progress past the target along the approach direction after first reach")
     return Table("Stage A: method comparison", columns, rows, notes, {"Reach time [s]": 2})
 
@@ -190,8 +213,8 @@ def stage_b_table(results: Iterable[TrialResult], protocol: Protocol | None = No
     """Table V (Stage B) form: mission completion, time and per-waypoint terminal errors."""
     results = list(results)
     columns = [
-        "Controller", "Missions", f"Segments reached at {_tolerance_text(results)}", "Mean mission time [s]",
-        "Pos err / waypoint [m]", "Yaw err / waypoint [rad]", "Mean overshoot [m]", "Hold RMS speed [m/s]",
+        "Controller", "Missions", f"Segments reached at {_tolerance_text(results)}", "Mission time [s]",
+        "Pos err / waypoint [m]", "Yaw err / waypoint [rad]", "Overshoot mean [m]", "Hold RMS speed [m/s]",
     ]
     rows: list[list[Cell]] = []
     for name, group in group_results(results, lambda r: r.controller).items():
@@ -205,8 +228,8 @@ def stage_b_table(results: Iterable[TrialResult], protocol: Protocol | None = No
             hold_rms(segs),
         ])
     notes = _protocol_notes(results, protocol)
-    notes.append("mission time: first segment start to last segment end")
-    return Table("Stage B: mission validation", columns, rows, notes, {"Mean mission time [s]": 1})
+    notes.append("mission time: first segment start to last segment end, mean over missions")
+    return Table("Stage B: mission validation", columns, rows, notes, {"Mission time [s]": 1})
 
 
 def phase2_table(results: Iterable[TrialResult], protocol: Protocol | None = None) -> Table:

@@ -58,10 +58,10 @@ def test_stage_tables(results, protocol):
     assert "Reached at 0.5 m" in a.columns
     lay = dict(zip(a.columns, a.rows[0]))
     assert lay["Trials"] == 3
-    assert lay["Terminal pos err [m]"] == pytest.approx((0.02 * 2 + 0.04 * 2 + 0.001 + 0.003) / 6)
+    assert lay["Pos err [m]"] == pytest.approx((0.02 * 2 + 0.04 * 2 + 0.001 + 0.003) / 6)
     b = stage_b_table(results, protocol)
     lay = dict(zip(b.columns, b.rows[0]))
-    assert lay["Missions"] == 3 and lay["Mean mission time [s]"] == pytest.approx(16.0)
+    assert lay["Missions"] == 3 and lay["Mission time [s]"] == pytest.approx(16.0)
     assert lay["Segments reached at 0.5 m"] == "6/6"
 
 
