@@ -88,6 +88,9 @@ class Geofence(_Strict):
     min: tuple[float, float, float] = (-3.0, -3.0, 0.0)
     max: tuple[float, float, float] = (3.0, 3.0, 2.5)
     breach_margin_m: float = Field(0.3, ge=0, description="land when this far outside the fence (m)")
+    brake_time_s: float = Field(
+        1.0, gt=0, description="outward speed is capped at (distance to the face) / brake_time_s, so the "
+        "vehicle can stop at the face despite its response time and command delay (s)")
 
     @model_validator(mode="after")
     def _ordered(self) -> "Geofence":

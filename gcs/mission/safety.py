@@ -23,21 +23,27 @@ def limit_command(cmd: BodyVelocityCommand, limits: Limits) -> BodyVelocityComma
 
 
 def fence_command(cmd: BodyVelocityCommand, position: Vec3, yaw: float, fence: Geofence) -> BodyVelocityCommand:
-    """Remove any velocity component that points further out of the fence.
+    """Cap the velocity towards each fence face so the vehicle can stop at the face.
 
-    Inside the fence the command is unchanged; at or beyond a face, motion
-    across that face outward is zeroed (motion back inside is allowed).
+    Towards a face at distance d the world-frame speed is limited to
+    d / brake_time_s (zero at or beyond the face); motion back inside and
+    along the faces is untouched.
     """
     c, s = math.cos(yaw), math.sin(yaw)
     w = [c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy, cmd.vz]
+    brake = fence.brake_time_s
     changed = False
     for k in range(3):
-        if position[k] >= fence.max[k] and w[k] > 0.0:
-            w[k] = 0.0
-            changed = True
-        elif position[k] <= fence.min[k] and w[k] < 0.0:
-            w[k] = 0.0
-            changed = True
+        if w[k] > 0.0:
+            cap = max(0.0, (fence.max[k] - position[k]) / brake)
+            if w[k] > cap:
+                w[k] = cap
+                changed = True
+        elif w[k] < 0.0:
+            cap = max(0.0, (position[k] - fence.min[k]) / brake)
+            if -w[k] > cap:
+                w[k] = -cap
+                changed = True
     if not changed:
         return cmd
     return BodyVelocityCommand(c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], cmd.yaw_rate)
