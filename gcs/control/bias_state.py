@@ -3,13 +3,14 @@
 The paper writes  d_hat' = -Lambda d_hat + Gamma e,  v_dist = -d_hat.
 Sign convention used here: d_hat is an estimate of the disturbance velocity
 itself (world, m/s: the drift the wind adds), so it must grow in the direction
-the vehicle is pushed. With the target error e_t = p_t - p, a vehicle pushed
-along +x has e_t < 0, hence
+the vehicle is pushed. With the error e = p_r - p (the reference, which is the
+target p_t once the approach has arrived), a vehicle pushed along +x has
+e < 0, hence
 
-    d_hat' = -Lambda d_hat - Gamma e_t        (= -Lambda d_hat + Gamma (p - p_t))
+    d_hat' = -Lambda d_hat - Gamma e        (= -Lambda d_hat + Gamma (p - p_r))
     v_dist = -d_hat
 
-which commands against the drift, i.e. towards the target. (Using +Gamma e_t
+which commands against the drift, i.e. towards the target. (Using +Gamma e
 with v_dist = -d_hat would be positive feedback; tests/control pins this with
 a closed loop under a constant disturbance.) Lambda > 0 makes it leak to zero
 without an error; the norm is clamped to bias_max so it stays bounded.
@@ -40,9 +41,17 @@ class BiasState:
         self._clamp()
 
     def update(self, ex: float, ey: float, ez: float, dt: float, scale: float = 1.0) -> None:
-        """Advance by dt with target error e_t = (ex, ey, ez); ``scale`` in [0, 1] slows integration."""
-        leak = math.exp(-self.lam * dt)
-        g = self.gamma * scale * dt
+        """Advance by dt with error e = p_r - p = (ex, ey, ez); ``scale`` in [0, 1] slows integration.
+
+        Exact for an error held over the step (zero-order hold).
+        """
+        lam = self.lam
+        if lam > 0.0:
+            leak = math.exp(-lam * dt)
+            g = self.gamma * scale * (1.0 - leak) / lam
+        else:
+            leak = 1.0
+            g = self.gamma * scale * dt
         self.x = self.x * leak - g * ex
         self.y = self.y * leak - g * ey
         self.z = self.z * leak - g * ez

@@ -7,9 +7,11 @@ One step, in the order the paper builds it:
 2. fade-out v_ref = alpha(rho) v_r, rho = |p_t - p| (eq. 2);
 3. supervisor mode sigma in {T, C, S} with blended weights (eqs. 5-6,
    :mod:`gcs.control.supervisor`);
-4. persistent-bias state d_hat (eq. 3b, :mod:`gcs.control.bias_state`),
-   integrated with full gain in C and S, scaled (default frozen) in T, and
-   frozen while the command is saturated (anti-windup);
+4. persistent-bias state d_hat (eq. 3b, :mod:`gcs.control.bias_state`)
+   driven by e_p = p_r - p, integrated with full gain in C and S, slowed by
+   bias_transit_scale in T, and frozen while the command is saturated
+   (anti-windup). Integrating somewhat in T matters: with a frozen bias a
+   steady drift d > Kp_T r_in would park the vehicle outside r_in for ever;
 5. translational law (eq. 3) with the terminal term (eq. 4):
        v_cmd = v_ref + Kp(sigma) e_p - Kd(sigma) v_hat + v_dist + v_term(sigma)
        v_term = w_C (K_C e_t - K_Cv v_hat) + w_S (K_S e_t - K_Sv v_hat)
@@ -154,15 +156,17 @@ class LayeredController:
         kt = wc * self._kc + ws * self._ks
         kv = wt * kdt + wc * kdc + ws * kds + wc * self._kcv + ws * self._ksv
 
-        # 4. persistent bias (frozen while saturated: anti-windup)
+        # 4. persistent bias on e_p = p_r - p, the paper's eq. (3b) input (it equals
+        # e_t once the reference has arrived); frozen while saturated (anti-windup)
+        epx, epy, epz = prx - px, pry - py, prz - pz
         b = self.bias
         if not self._saturated:
-            b.update(etx, ety, etz, dt, wt * self._bias_t + wc + ws)
+            b.update(epx, epy, epz, dt, wt * self._bias_t + wc + ws)
 
         # 5. translational law, world frame
-        ux = alpha * vrx + kp * (prx - px) + kt * etx - kv * vx - b.x
-        uy = alpha * vry + kp * (pry - py) + kt * ety - kv * vy - b.y
-        uz = alpha * vrz + kp * (prz - pz) + kt * etz - kv * vz - b.z
+        ux = alpha * vrx + kp * epx + kt * etx - kv * vx - b.x
+        uy = alpha * vry + kp * epy + kt * ety - kv * vy - b.y
+        uz = alpha * vrz + kp * epz + kt * etz - kv * vz - b.z
         ux, uy, uz, self._saturated = saturate_velocity(ux, uy, uz, self._vxy, self._vz)
 
         # 6. yaw channel

@@ -65,7 +65,7 @@ class Supervisor:
                 self.rebound = False
             elif rho <= self.r_s and speed <= self.s_s:
                 self.dwell += dt
-                if self.dwell >= self.T_s:
+                if self.dwell >= self.T_s - 1e-9:  # float sums of dt fall just short
                     new = SETTLE
             else:
                 self.dwell = 0.0

@@ -1,0 +1,53 @@
+"""Short closed loops on the reference plant (gcs.sim): settling and drift rejection."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gcs.control import make_controller
+from gcs.sim import load_plant_preset, run_trial
+from gcs.sim.disturbance import Scenario
+from gcs.types import Target
+
+TARGETS = [Target((1.5, 0.0, 1.0), 0.0), Target((0.5, -1.0, 1.4), -1.5708)]
+
+
+def final_errors(trace, seg):
+    view = trace.segment_slice(seg)
+    target = trace.segments[seg].target
+    tail = slice(-20, None)  # last second at 20 Hz
+    e_p = np.linalg.norm(view.position[tail] - np.asarray(target.position), axis=1)
+    speed = np.linalg.norm(view.velocity[tail], axis=1)
+    e_yaw = np.abs((view.yaw[tail] - target.yaw + np.pi) % (2 * np.pi) - np.pi)
+    return e_p.max(), speed.max(), e_yaw.max()
+
+
+@pytest.mark.parametrize("name", ["layered", "compact", "aggressive"])
+@pytest.mark.parametrize("vehicle", ["tello", "px4"])
+def test_every_controller_settles_in_no_wind(name, vehicle):
+    trace = run_trial(make_controller(name, vehicle=vehicle), load_plant_preset(vehicle), "none",
+                      TARGETS, seed=3, segment_s=12.0)
+    for seg in range(len(TARGETS)):
+        e_p, speed, e_yaw = final_errors(trace, seg)
+        assert e_p < 0.02, (name, vehicle, seg, e_p)
+        assert speed < 0.05, (name, vehicle, seg, speed)
+        assert e_yaw < 0.05, (name, vehicle, seg, e_yaw)
+
+
+def test_bias_state_rejects_a_constant_disturbance_with_the_right_sign():
+    plant = load_plant_preset("tello")
+    wind = Scenario("constant", 0, steady=(0.0, 1.2, 0.0))  # pushes +y
+    d = plant.wind_coupling * 1.2
+    target = [Target((1.0, 0.0, 1.0), 0.0)]
+    layered = make_controller("layered")
+    trace = run_trial(layered, plant, wind, target, seed=1, segment_s=20.0)
+    e_p, _, _ = final_errors(trace, 0)
+    assert e_p < 0.01
+    bias = layered.state.bias
+    assert bias[1] == pytest.approx(d, rel=0.1)  # d_hat estimates the drift, +y
+    # without the bias state the same loop keeps a steady offset towards +y
+    no_bias = make_controller("layered", gamma_bias_per_s2=0.0)
+    trace0 = run_trial(no_bias, plant, wind, target, seed=1, segment_s=20.0)
+    e0, _, _ = final_errors(trace0, 0)
+    assert e0 > 5 * e_p and trace0.position[-1, 1] > 0.0
