@@ -83,6 +83,7 @@ class TelloClientConfig(BaseModel):
     attempts: int = Field(3, ge=1, description="tries for idempotent commands and for re-sending lost manoeuvres")
     late_reply_guard_s: float = Field(1.0, ge=0, description="wait this long for a timed-out command's reply")
     manoeuvre_start_s: float = Field(3.0, gt=0, description="fresh state showing no motion this long = command lost")
+    lost_reply_quiet_s: float = Field(3.0, gt=0, description="state showing the manoeuvre done this long = its reply was lost")
     state_fresh_s: float = Field(0.5, gt=0)
     airborne_h_cm: float = Field(20.0, gt=0, description="state h at or above this means airborne")
     landed_h_cm: float = Field(5.0, ge=0, description="state h at or below this means on the ground")
@@ -97,6 +98,30 @@ class _Attempt:
     command: P.ParsedCommand
     text: str
     future: asyncio.Future[str]
+    accept: Callable[[str], bool] | None = None  # extra plausibility test (manoeuvres)
+
+
+@dataclass(slots=True)
+class _Watch:
+    """What the state stream showed during one attempt of a manoeuvre."""
+
+    before: dict[str, float | str]
+    t_sent: float
+    moved: bool = False
+    done_since: float | None = None
+    resent: bool = False
+
+
+StateDict = dict[str, float | str]
+
+
+@dataclass(frozen=True, slots=True)
+class _StateCheck:
+    """How the state stream tells a manoeuvre started, finished, and whether an `ok` is believable."""
+
+    started: Callable[[StateDict, StateDict], bool]
+    done: Callable[[StateDict, StateDict], bool]
+    plausible: Callable[[_Watch, StateDict], bool]
 
 
 class _CommandEndpoint(asyncio.DatagramProtocol):
@@ -129,7 +154,7 @@ class TelloVehicle:
             k: 0 for k in (
                 "commands_sent", "retries", "timeouts", "late_replies", "stray_replies", "rejected_replies",
                 "garbage_replies", "rc_sent", "keepalives", "state_received", "state_malformed",
-                "manoeuvre_resends", "lost_replies_confirmed_by_state", "socket_errors",
+                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "socket_errors",
             )
         }
         self.last_state_error: str | None = None
@@ -279,6 +304,8 @@ class TelloVehicle:
         if not P.is_valid_reply(attempt.command, text):
             self.counters["rejected_replies"] += 1
             return
+        if attempt.accept is not None and not attempt.accept(text):
+            return
         attempt.future.set_result(text)
 
     @property
@@ -309,12 +336,13 @@ class TelloVehicle:
             self._late_window_open = False
 
     async def _attempt_once(self, text: str, parsed: P.ParsedCommand, timeout: float,
-                            give_up: Callable[[], bool] | None = None) -> str | None:
+                            give_up: Callable[[], bool] | None = None,
+                            accept: Callable[[str], bool] | None = None) -> str | None:
         """Send once and wait for a matching reply; None on timeout (or when ``give_up()`` says so)."""
         await self._drain_late_replies(text)
         loop = asyncio.get_running_loop()
         self._gen += 1
-        attempt = _Attempt(self._gen, parsed, text, loop.create_future())
+        attempt = _Attempt(self._gen, parsed, text, loop.create_future(), accept)
         self._attempt = attempt
         self._send_raw(text)
         self._unanswered += 1
@@ -383,55 +411,78 @@ class TelloVehicle:
         """A read command (``battery?`` ...): the bare value as text."""
         return await self.command(text)
 
-    async def _manoeuvre(self, text: str, started: Callable[[dict[str, float | str], dict[str, float | str]], bool],
-                         done: Callable[[dict[str, float | str]], bool]) -> None:
+    async def _manoeuvre(self, text: str, check: "_StateCheck") -> None:
         """Run a non-idempotent command exactly once (see the module docstring)."""
         parsed = P.parse_command(text)
         timeout = self._timeout_for(parsed)
+        cfg = self.config
         async with self._lock:
             self._in_manoeuvre = True
             try:
-                for i in range(self.config.attempts):
-                    before = dict(self._state)
-                    t_sent = self.now()
-                    seen: dict[str, bool] = {"moved": False}
+                resent = False
+                for _ in range(cfg.attempts):
+                    watch = _Watch(before=dict(self._state), t_sent=self.now(), resent=resent)
+
+                    def observe() -> None:
+                        st, now = self._state, self.now()
+                        if not (watch.before and st and self._state_fresh()):
+                            watch.done_since = None
+                            return
+                        if check.started(watch.before, st):
+                            watch.moved = True
+                        if watch.moved and check.done(watch.before, st):
+                            watch.done_since = now if watch.done_since is None else watch.done_since
+                        else:
+                            watch.done_since = None
+
+                    def plausible(reply: str) -> bool:
+                        # an `ok` the state contradicts (a stray, or a late one) is not ours
+                        if not P.is_ok(reply) or not watch.before or not self._state_fresh():
+                            return True
+                        observe()
+                        if check.plausible(watch, self._state):
+                            return True
+                        self.counters["implausible_replies"] += 1
+                        return False
 
                     def give_up() -> bool:
-                        # fresh state and still no sign of motion after manoeuvre_start_s: lost command
-                        if self._state and before and started(before, self._state):
-                            seen["moved"] = True
-                        return (not seen["moved"] and self._state_fresh() and bool(before)
-                                and self.now() - t_sent > self.config.manoeuvre_start_s)
+                        observe()
+                        now = self.now()
+                        if watch.done_since is not None and now - watch.done_since >= cfg.lost_reply_quiet_s:
+                            return True  # the state shows it ran and finished: the reply was lost
+                        return (not watch.moved and bool(watch.before) and self._state_fresh()
+                                and now - watch.t_sent > cfg.manoeuvre_start_s)
 
-                    reply = await self._attempt_once(text, parsed, timeout, give_up)
-                    while reply is not None and reply.startswith("error Not joystick") and i > 0:
+                    reply = await self._attempt_once(text, parsed, timeout, give_up, plausible)
+                    while reply is not None and reply.startswith("error Not joystick") and watch.resent:
                         # busy with our earlier attempt: its own reply is still to come
-                        reply = await self._attempt_once_wait_only(parsed, text, timeout)
+                        reply = await self._wait_reply_only(parsed, text, timeout, plausible)
                     if reply is not None:
                         if P.is_ok(reply):
                             return
                         raise VehicleError(f"Tello {self.name}: {text!r} refused: {reply!r}")
-                    now_state = self._state
-                    if self._state_fresh() and (seen["moved"] or (before and started(before, now_state))):
-                        if done(now_state) or seen["moved"]:
-                            self.counters["lost_replies_confirmed_by_state"] += 1
-                            await self._wait_state(done, timeout)
-                            return
-                    if not self._state_fresh() or not before:
+                    observe()
+                    if watch.moved:
+                        self.counters["lost_replies_confirmed_by_state"] += 1
+                        await self._wait_state(lambda st: check.done(watch.before, st), timeout)
+                        return
+                    if not self._state_fresh() or not watch.before:
                         raise VehicleError(
                             f"Tello {self.name}: no reply to {text!r} within {timeout:.1f} s and no fresh state "
                             "to tell whether it ran; not re-sending a non-idempotent command"
                         )
                     self.counters["manoeuvre_resends"] += 1
-                raise VehicleError(f"Tello {self.name}: {text!r} not confirmed after {self.config.attempts} attempts")
+                    resent = True
+                raise VehicleError(f"Tello {self.name}: {text!r} not confirmed after {cfg.attempts} attempts")
             finally:
                 self._in_manoeuvre = False
 
-    async def _attempt_once_wait_only(self, parsed: P.ParsedCommand, text: str, timeout: float) -> str | None:
+    async def _wait_reply_only(self, parsed: P.ParsedCommand, text: str, timeout: float,
+                               accept: Callable[[str], bool] | None) -> str | None:
         """Wait for a reply without sending (the drone is still executing an earlier attempt)."""
         loop = asyncio.get_running_loop()
         self._gen += 1
-        attempt = _Attempt(self._gen, parsed, text, loop.create_future())
+        attempt = _Attempt(self._gen, parsed, text, loop.create_future(), accept)
         self._attempt = attempt
         try:
             return await asyncio.wait_for(asyncio.shield(attempt.future), timeout)
@@ -448,83 +499,72 @@ class TelloVehicle:
             if self._state_fresh() and done(self._state):
                 return
             await asyncio.sleep(0.05)
-        raise VehicleError(f"Tello {self.name}: manoeuvre under way but state never showed it finished")
+        raise VehicleError(f"Tello {self.name}: manoeuvre under way but the state never showed it finished")
 
     # ---------------------------------------------------- Vehicle interface
     async def takeoff(self) -> None:
+        """``takeoff`` once; returns airborne with the rc stream running."""
         cfg = self.config
         self._rc_enabled = False
-
-        def started(before: dict, now: dict) -> bool:
-            return _num(now, "h") - _num(before, "h") >= cfg.activity_h_cm
-
-        def done(now: dict) -> bool:
-            return _num(now, "h") >= cfg.airborne_h_cm and abs(_num(now, "vgz")) <= 1
-
-        await self._manoeuvre("takeoff", started, done)
+        check = _StateCheck(
+            started=lambda b, s: _num(s, "h") - _num(b, "h") >= cfg.activity_h_cm,
+            done=lambda b, s: _num(s, "h") >= cfg.airborne_h_cm and abs(_num(s, "vgz")) <= 1,
+            plausible=lambda w, s: _num(s, "h") >= cfg.airborne_h_cm,
+        )
+        await self._manoeuvre("takeoff", check)
         self._flying = True
         self._velocity = BodyVelocityCommand.zero()
         self._velocity_t = self.now()
         self._rc_enabled = True
 
     async def land(self) -> None:
+        """Stop the rc stream, ``land`` once, return when landed."""
         cfg = self.config
         self._rc_enabled = False
-
-        def started(before: dict, now: dict) -> bool:
-            return _num(before, "h") - _num(now, "h") >= cfg.activity_h_cm or _num(now, "h") <= cfg.landed_h_cm
-
-        def done(now: dict) -> bool:
-            return _num(now, "h") <= cfg.landed_h_cm
-
-        await self._manoeuvre("land", started, done)
+        check = _StateCheck(
+            started=lambda b, s: _num(b, "h") - _num(s, "h") >= cfg.activity_h_cm or _num(s, "h") <= cfg.landed_h_cm,
+            done=lambda b, s: _num(s, "h") <= cfg.landed_h_cm,
+            plausible=lambda w, s: _num(s, "h") <= cfg.airborne_h_cm,
+        )
+        await self._manoeuvre("land", check)
         self._flying = False
 
     async def move(self, verb: str, distance_cm: int) -> None:
-        """``up/down/left/right/forward/back x`` (20..500 cm), once."""
+        """``up/down/left/right/forward/back x`` (20..500 cm), executed once; rc paused meanwhile."""
         if verb not in P.MOVE_VERBS:
             raise ValueError(f"move verb must be one of {P.MOVE_VERBS}, got {verb!r}")
         cfg = self.config
-        vertical = verb in ("up", "down")
-        expected_dh = distance_cm if verb == "up" else -distance_cm if verb == "down" else 0
-        h0 = [None]
-
-        def started(before: dict, now: dict) -> bool:
-            if vertical:
-                return abs(_num(now, "h") - _num(before, "h")) >= cfg.activity_h_cm
-            return _speed_dmps(now) - _speed_dmps(before) >= cfg.activity_speed_dmps
-
-        def done(now: dict) -> bool:
-            if h0[0] is None:
-                return _speed_dmps(now) <= 1
-            return abs(_num(now, "h") - (h0[0] + expected_dh)) <= 10 and _speed_dmps(now) <= 1
-
-        if vertical and self._state:
-            h0[0] = _num(self._state, "h")
-        await self._run_with_rc_paused(self._manoeuvre(f"{verb} {int(distance_cm)}", started, done))
+        if verb in ("up", "down"):
+            sign = 1.0 if verb == "up" else -1.0
+            check = _StateCheck(
+                started=lambda b, s: abs(_num(s, "h") - _num(b, "h")) >= cfg.activity_h_cm,
+                done=lambda b, s: abs(_num(s, "h") - _num(b, "h") - sign * distance_cm) <= 10 and abs(_num(s, "vgz")) <= 1,
+                plausible=lambda w, s: sign * (_num(s, "h") - _num(w.before, "h")) >= 0.5 * distance_cm,
+            )
+        else:
+            check = _StateCheck(
+                started=lambda b, s: _speed_dmps(s) - _speed_dmps(b) >= cfg.activity_speed_dmps,
+                done=lambda b, s: _speed_dmps(s) <= 1,
+                plausible=lambda w, s: w.moved,
+            )
+        await self._manoeuvre(f"{verb} {int(distance_cm)}", check)
 
     async def rotate(self, verb: str, degrees: int) -> None:
-        """``cw/ccw x`` (1..360 deg), once. cw is clockwise seen from above (yaw decreasing in our frame)."""
+        """``cw/ccw x`` (1..360 deg), executed once. cw = clockwise from above = yaw decreasing in our frame."""
         if verb not in P.TURN_VERBS:
             raise ValueError(f"rotate verb must be one of {P.TURN_VERBS}, got {verb!r}")
         cfg = self.config
 
-        def started(before: dict, now: dict) -> bool:
-            d = (_num(now, "yaw") - _num(before, "yaw") + 180.0) % 360.0 - 180.0
-            return abs(d) >= cfg.activity_yaw_deg
+        def turned(b: dict[str, float | str], s: dict[str, float | str]) -> float:
+            return abs((_num(s, "yaw") - _num(b, "yaw") + 180.0) % 360.0 - 180.0)
 
-        def done(now: dict) -> bool:
-            return True
-
-        await self._run_with_rc_paused(self._manoeuvre(f"{verb} {int(degrees)}", started, done))
-
-    async def _run_with_rc_paused(self, coro) -> None:  # type: ignore[no-untyped-def]
-        was = self._rc_enabled
-        self._rc_enabled = False
-        try:
-            await coro
-        finally:
-            self._rc_enabled = was
+        small_or_full = degrees < 10 or degrees > 180  # the yaw difference cannot tell these apart
+        check = _StateCheck(
+            started=lambda b, s: turned(b, s) >= min(cfg.activity_yaw_deg, 0.5 * degrees),
+            done=lambda b, s: small_or_full or turned(b, s) >= degrees - 5,
+            plausible=lambda w, s: w.moved if small_or_full else turned(w.before, s) >= 0.5 * degrees,
+        )
+        await self._manoeuvre(f"{verb} {int(degrees)}", check)
 
     async def emergency(self) -> None:
         """Motors off now. Bypasses the command lock (it must not queue behind a 20 s takeoff)."""

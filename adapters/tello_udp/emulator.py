@@ -28,7 +28,9 @@ from __future__ import annotations
 import asyncio
 import math
 import random
+from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, AsyncIterator
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -36,6 +38,9 @@ from gcs.adapters.tello_udp import protocol as P
 from gcs.sim import FlightState, World, load_plant_preset
 from gcs.sim.plant import wrap_angle
 from gcs.types import BodyVelocityCommand
+
+if TYPE_CHECKING:
+    from gcs.adapters.vicon_stream.emulator import ViconEmulator, ViconEmulatorConfig
 
 
 class TelloFaults(BaseModel):
@@ -122,6 +127,7 @@ class TelloEmulator:
         self.state_port = self.config.state_port
         self.executed: list[Executed] = []  # every command acted on, in order
         self.completed: list[Executed] = []  # manoeuvres that finished (their `ok` was produced)
+        self.replies: list[tuple[float, str, str]] = []  # (t, command, reply) as put on the wire (after faults)
         self.counters: dict[str, int] = {
             k: 0 for k in (
                 "received", "dropped_commands", "dropped_replies", "duplicated_replies", "garbage_replies",
@@ -129,7 +135,10 @@ class TelloEmulator:
                 "state_dropped", "autolands", "socket_errors",
             )
         }
-        self._rng = random.Random(f"tello-emulator:{self.config.faults.seed}")
+        # one RNG per knob, so e.g. the rc stream's packet count cannot shift which commands get lost
+        seed = self.config.faults.seed
+        self._rng = {k: random.Random(f"tello-emulator:{seed}:{k}") for k in
+                     ("command_loss", "rc_loss", "reply_loss", "garbage", "duplicate", "state_loss")}
         self._transport: asyncio.DatagramTransport | None = None
         self._state_transport: asyncio.DatagramTransport | None = None
         self._tasks: list[asyncio.Task[None]] = []
@@ -193,9 +202,9 @@ class TelloEmulator:
         self._transport = self._state_transport = None
 
     # --------------------------------------------------------- test hooks
-    def delay_next_reply(self, verb: str, delay_s: float) -> None:
-        """Delay the next reply to a command starting with ``verb`` (for late-reply tests)."""
-        self._delay_once[verb] = delay_s
+    def delay_next_reply(self, command: str, delay_s: float) -> None:
+        """Delay the next reply to ``command`` (exact text, or just its verb) by ``delay_s`` (late-reply tests)."""
+        self._delay_once[command] = delay_s
 
     def inject(self, data: bytes, addr: tuple[str, int]) -> None:
         """Send an unsolicited datagram from the command port (a stray reply)."""
@@ -209,9 +218,11 @@ class TelloEmulator:
     def _on_datagram(self, data: bytes, addr: tuple[str, int]) -> None:
         self.counters["received"] += 1
         faults = self.config.faults
-        if faults.command_loss and self._rng.random() < faults.command_loss:
-            self.counters["dropped_commands"] += 1
-            return
+        if faults.command_loss:
+            rng = self._rng["rc_loss" if data.startswith(b"rc ") else "command_loss"]
+            if rng.random() < faults.command_loss:
+                self.counters["dropped_commands"] += 1
+                return
         text = P.decode_reply(data)  # same rule as replies: printable ASCII
         if text is None:
             self.counters["undecodable"] += 1
@@ -240,6 +251,7 @@ class TelloEmulator:
             self._log(text)
             if self._first_command_reply and self.config.faults.garbage_first_command_reply:
                 self._first_command_reply = False
+                self.replies.append((self.now(), text, "<garbage>"))
                 self._send(b"\xcc\x18\x01\xb9\x88V\x00", addr)
                 return
             self._first_command_reply = False
@@ -366,21 +378,24 @@ class TelloEmulator:
     def _reply(self, reply: str, addr: tuple[str, int], command_text: str) -> None:
         faults = self.config.faults
         self.counters["replies"] += 1
-        if faults.reply_loss and self._rng.random() < faults.reply_loss:
+        if faults.reply_loss and self._rng["reply_loss"].random() < faults.reply_loss:
             self.counters["dropped_replies"] += 1
             return
         data = reply.encode("ascii")
-        if faults.garbage_reply and self._rng.random() < faults.garbage_reply:
+        if faults.garbage_reply and self._rng["garbage"].random() < faults.garbage_reply:
             self.counters["garbage_replies"] += 1
-            data = bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(1, 12)))
+            g = self._rng["garbage"]
+            data = bytes(g.randrange(128, 256) for _ in range(g.randrange(1, 12)))
         copies = 1
-        if faults.duplicate_reply and self._rng.random() < faults.duplicate_reply:
+        if faults.duplicate_reply and self._rng["duplicate"].random() < faults.duplicate_reply:
             self.counters["duplicated_replies"] += 1
             copies = 2
         delay = faults.reply_delay_s
-        verb = command_text.split(" ", 1)[0]
-        if verb in self._delay_once:
-            delay += self._delay_once.pop(verb)
+        for key in (command_text, command_text.split(" ", 1)[0]):
+            if key in self._delay_once:
+                delay += self._delay_once.pop(key)
+                break
+        self.replies.append((self.now() + delay, command_text, reply if data == reply.encode("ascii") else "<garbage>"))
         for _ in range(copies):
             if delay > 0:
                 asyncio.get_running_loop().call_later(delay, self._send, data, addr)
@@ -519,7 +534,7 @@ class TelloEmulator:
             if not self._sdk_mode or self._client_ip is None or self._state_transport is None:
                 continue
             faults = self.config.faults
-            if faults.state_loss and self._rng.random() < faults.state_loss:
+            if faults.state_loss and self._rng["state_loss"].random() < faults.state_loss:
                 self.counters["state_dropped"] += 1
                 continue
             self._state_transport.sendto(P.format_state(self.state_values()), (self._client_ip, self.state_port))
@@ -529,3 +544,38 @@ class TelloEmulator:
 def _tello_yaw_deg(yaw_rad: float) -> int:
     """Tello reports yaw in degrees, clockwise positive (compass-like)."""
     return int(round(-math.degrees(wrap_angle(yaw_rad))))
+
+
+@dataclass(slots=True)
+class EmulatedTelloWorld:
+    """One simulated world with the Tello emulator (which advances it) and optionally a Vicon emulator on it."""
+
+    world: World
+    tello: TelloEmulator
+    vicon: "ViconEmulator | None"
+
+
+@asynccontextmanager
+async def start_tello_world(
+    scenario: str = "none",
+    seed: int = 0,
+    tello: TelloEmulatorConfig | None = None,
+    vicon: "ViconEmulatorConfig | None" = None,
+    preset: str = "tello",
+) -> AsyncIterator[EmulatedTelloWorld]:
+    """Build one ``World`` and serve a Tello emulator (and a Vicon stream if ``vicon`` is given) over it.
+
+    The Tello emulator drives the world on the wall clock; the Vicon emulator
+    only reads its true pose, so both always agree on where the drone is.
+    """
+    from gcs.adapters.vicon_stream.emulator import ViconEmulator
+
+    world = make_tello_world(scenario, seed, preset)
+    async with TelloEmulator(world, tello) as tello_emu:
+        if vicon is None:
+            yield EmulatedTelloWorld(world, tello_emu, None)
+            return
+        if vicon.drive_world:
+            raise ValueError("the Vicon emulator must not drive a world the Tello emulator already drives")
+        async with ViconEmulator(world, vicon) as vicon_emu:
+            yield EmulatedTelloWorld(world, tello_emu, vicon_emu)
