@@ -54,6 +54,18 @@ PER_TICK_ENTITIES = (
 RerunMode = Literal["spawn", "serve", "save"]
 
 
+def terminal_radii(meta: dict[str, Any]) -> dict[str, float]:
+    """Spheres to draw around the target: ``meta["terminal_radii"]`` ({name: m}), else every
+    numeric ``r_<name>_m`` entry of ``meta`` (e.g. ``r_settle_m``, ``r_in_m``)."""
+    given = meta.get("terminal_radii")
+    if isinstance(given, dict):
+        return {str(k): float(v) for k, v in given.items() if isinstance(v, (int, float)) and v > 0}
+    return {
+        k[2:-2]: float(v) for k, v in meta.items()
+        if k.startswith("r_") and k.endswith("_m") and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+    }
+
+
 class RerunSinkError(RuntimeError):
     """The rerun sink could not start (no viewer to spawn, unwritable path, ...)."""
 
@@ -87,7 +99,9 @@ class RerunSink:
     """Telemetry sink streaming to a rerun viewer (``spawn``), a gRPC server (``serve``) or an .rrd file (``save``).
 
     ``radii`` maps a name to a radius (m) drawn as a sphere around every active
-    target, e.g. ``{"r_settle": 0.15, "r_in": 0.5}`` from the controller preset.
+    target, e.g. ``{"r_settle": 0.15, "r_in": 0.5}`` from the controller preset;
+    when not given they come from ``meta`` (see ``terminal_radii``). ``lossless``
+    defaults to ``meta["virtual_clock"]``.
     """
 
     name = "rerun"
@@ -98,13 +112,14 @@ class RerunSink:
         path: Path | None = None,
         *,
         run_id: str = "",
+        meta: dict[str, Any] | None = None,
         radii: dict[str, float] | None = None,
         waypoints: list[tuple[float, float, float]] | None = None,
         grpc_port: int | None = None,
         trail_len: int = 400,
         batch_s: float = 0.1,
         queue_size: int = 8192,
-        lossless: bool = False,
+        lossless: bool | None = None,
         application_id: str = "gcs",
     ) -> None:
         if mode not in ("spawn", "serve", "save"):
@@ -114,13 +129,17 @@ class RerunSink:
         self.mode = mode
         self.path = Path(path) if path is not None else None
         self.run_id = run_id
-        self.radii = dict(radii or {})
+        meta = dict(meta or {})
+        self.radii = dict(radii if radii is not None else terminal_radii(meta))
+        if not self.run_id:
+            self.run_id = str(meta.get("run_id", ""))
         self._initial_waypoints = list(waypoints or [])
         self.grpc_port = grpc_port
         self.trail_len = trail_len
         self.batch_s = batch_s
         self._queue_size = queue_size
-        self._lossless = lossless
+        # a virtual clock outruns any viewer: wait rather than drop (the recording must hold every tick)
+        self._lossless = bool(meta.get("virtual_clock", False)) if lossless is None else lossless
         self.application_id = application_id
         self._q: BoundedHandoff | None = None
         self._thread: threading.Thread | None = None

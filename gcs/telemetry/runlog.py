@@ -519,7 +519,7 @@ def build_traces(run: RunData, *, include_incomplete: bool = False) -> dict[tupl
         seed = None
 
     out: dict[tuple[str, int, str], Trace] = {}
-    keys = sorted({(str(c), int(k)) for c, k in zip(controllers, trials)}, key=lambda ck: (ck[1], ck[0]))
+    keys = list(dict.fromkeys((str(c), int(k)) for c, k in zip(controllers, trials)))  # flight order
     for controller, trial in keys:
         mask = (controllers == controller) & (trials == trial)
         idx = np.flatnonzero(mask)

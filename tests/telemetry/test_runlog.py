@@ -89,9 +89,9 @@ def test_traces_group_by_controller_and_trial(tmp_path: Path) -> None:
     stream = list(synthetic_flight("r1", mission, controllers=("layered", "compact"), trials=2, seed=1))
     _write_run(run_dir, stream, lossless=True)
     traces = read_run(run_dir).traces()
-    assert sorted(traces) == [
-        ("compact", 0, "gust_step_y"), ("compact", 1, "gust_step_y"),
+    assert list(traces) == [  # in flight order
         ("layered", 0, "gust_step_y"), ("layered", 1, "gust_step_y"),
+        ("compact", 0, "gust_step_y"), ("compact", 1, "gust_step_y"),
     ]
     tr = traces[("compact", 1, "gust_step_y")]
     assert len(tr) == 40 and [s.index for s in tr.segments] == [0, 1]
