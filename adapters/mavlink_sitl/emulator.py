@@ -403,9 +403,16 @@ class Px4Emulator:
         try:
             msgs = self._rx.parse_buffer(data) or []
         except Exception as exc:  # pymavlink raises on some garbage even in robust mode
+            msgs = []
             self.counters["rx_bad"] += 1
             self._log("rx_bad", source=f"{addr[0]}:{addr[1]}", error=str(exc)[:120])
-            return
+        if self._rx.buf_len() > 0:
+            # a datagram holds whole messages: a leftover partial one is garbage and
+            # must not swallow the start of the next datagram
+            self.counters["rx_bad"] += 1
+            self._rx.buf = bytearray()
+            self._rx.buf_index = 0
+            self._rx.expected_length = mavlink.HEADER_LEN_V1 + 2
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
                 self.counters["rx_bad"] += 1
