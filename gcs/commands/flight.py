@@ -44,6 +44,8 @@ class FlightSetup:
     services: list[Any] = field(default_factory=list)
     pose_is_vehicle: bool = False  # the vehicle object is also the pose source (entered once)
     meta: dict[str, Any] = field(default_factory=dict)
+    world: Any = None  # the simulated world behind a sim/emulated vehicle (gcs.sim.World), if any
+    extra_sinks: list[Any] = field(default_factory=list)
 
 
 @dataclass
@@ -124,7 +126,7 @@ def _sinks(setup: FlightSetup, opts: FlightOptions, run_id: str, run_dir: Path,
     sinks: list[TelemetrySink] = [RunLogSink(run_dir, meta, copies, lossless=isinstance(setup.clock, VirtualClock))]
     recorder = TraceRecorder(m.scenario, opts.seed)
     live = LiveStatus()
-    sinks += [recorder, live]
+    sinks += [recorder, live, *setup.extra_sinks]
     if opts.rerun != "off":
         from gcs.telemetry.rerun_sink import RerunSink
         mode, _, path = opts.rerun.partition(":")

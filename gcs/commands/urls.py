@@ -55,7 +55,7 @@ def _sim_setup(mission: Mission, plant: str, seed: int) -> FlightSetup:
     world = World(load_plant_preset(plant), mission.scenario, seed=seed, home=mission.start.position)
     veh = SimVehicle(world, clock)
     return FlightSetup(mission, veh, veh.pose, clock, vehicle_name=f"sim-{plant}", vehicle_kind=plant,
-                       truth=lambda: world.truth().position, meta={"plant": plant})
+                       truth=lambda: world.truth().position, meta={"plant": plant}, world=world)
 
 
 def build_pose(spec: str, *, default_object: str = "tello"):
@@ -111,8 +111,8 @@ def _wall():
 
 async def build_dry_run_setup(mission: Mission, vehicle: str, seed: int) -> FlightSetup:
     """Emulators on 127.0.0.1 wired to the real clients; the same code path as ``fly``."""
-    if vehicle == "sim":
-        return _sim_setup(mission, "tello", seed)
+    if vehicle in ("sim", "sim-tello", "sim-px4"):
+        return _sim_setup(mission, "px4" if vehicle == "sim-px4" else "tello", seed)
     if vehicle == "tello":
         from gcs.adapters.tello_udp.client import TelloClientConfig, TelloVehicle
         from gcs.adapters.tello_udp.emulator import TelloEmulator, TelloEmulatorConfig, make_tello_world
@@ -127,7 +127,8 @@ async def build_dry_run_setup(mission: Mission, vehicle: str, seed: int) -> Flig
                                              state_host="127.0.0.1", state_port=state_port))
         pose = ViconUdpPoseSource(ViconUdpConfig(host="127.0.0.1", port=vicon_port, object_name="tello"))
         return FlightSetup(mission, veh, pose, _wall(), vehicle_name="tello-emu", vehicle_kind="tello",
-                           truth=lambda: world.truth().position, services=[emu, vicon], meta={"emulated": True})
+                           truth=lambda: world.truth().position, services=[emu, vicon], meta={"emulated": True},
+                           world=world)
     if vehicle == "px4":
         from gcs.adapters.mavlink_sitl.client import MavsdkVehicle, MavsdkVehicleConfig
         from gcs.adapters.mavlink_sitl.emulator import Px4Emulator, Px4EmulatorConfig
@@ -137,6 +138,6 @@ async def build_dry_run_setup(mission: Mission, vehicle: str, seed: int) -> Flig
         veh = MavsdkVehicle(MavsdkVehicleConfig(url=f"udpin://127.0.0.1:{gcs_port}",
                                                 takeoff_alt_m=mission.takeoff_height_m))
         return FlightSetup(mission, veh, veh.pose_source, veh.clock, vehicle_name="px4-emu", vehicle_kind="px4",
-                           truth=lambda: emu.world.truth().position if getattr(emu, "world", None) else None,
-                           services=[emu], pose_is_vehicle=True, meta={"emulated": True})
+                           truth=lambda: emu.world.truth().position, services=[emu], pose_is_vehicle=True,
+                           meta={"emulated": True}, world=emu.world)
     raise typer.BadParameter(f"--vehicle {vehicle!r}: expected tello, px4 or sim")

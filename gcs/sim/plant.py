@@ -53,6 +53,7 @@ class Plant:
         self._yaw = yaw
         self._r = 0.0
         self.grounded = False  # World sets this; frozen on the ground
+        self._wind_t0 = 0.0  # the scenario's own clock starts here
         self._h = params.substep_s
         self._ax = math.exp(-self._h / params.tau_xy_s)
         self._az = math.exp(-self._h / params.tau_z_s)
@@ -124,7 +125,7 @@ class Plant:
         cy, sy = math.cos(self._yaw), math.sin(self._yaw)
         ux = cy * bx - sy * by
         uy = sy * bx + cy * by
-        w = self.scenario.wind(self.t + 0.5 * h)
+        w = self.scenario.wind(self.t + 0.5 * h - self._wind_t0)
         k = pr.wind_coupling
         # exact solution of tau v' = -v + u + d over h, and of p' = v
         for i, (u, a, tau) in enumerate(((ux + k * w[0], ax, pr.tau_xy_s),
@@ -153,7 +154,16 @@ class Plant:
         return TrueState(self.t, (p[0], p[1], p[2]), (v[0], v[1], v[2]), self._yaw, self._r)
 
     def wind_now(self) -> Vec3:
-        return self.scenario.wind(self.t)
+        return self.scenario.wind(self.t - self._wind_t0)
+
+    def restart_disturbance(self, scenario: Scenario | None = None) -> None:
+        """Start the (given or current) scenario's clock now: each trial meets its gusts afresh.
+
+        Delays stay those the plant was built with.
+        """
+        if scenario is not None:
+            self.scenario = scenario
+        self._wind_t0 = self.t
 
     def observe(self) -> Observation:
         """The state as a sensor sees it: read at a fixed delay offset, with noise."""

@@ -106,6 +106,14 @@ class World:
             plant.set_command(self._cmd)
         plant.advance_to(t)
 
+    def restart_disturbance(self, scenario: Scenario | str | None = None, seed: int = 0) -> None:
+        """Restart the wind (optionally a new scenario/seed) from the current time."""
+        if isinstance(scenario, str):
+            scenario = make_disturbance(scenario, seed)
+        if scenario is not None:
+            self.scenario = scenario
+        self.plant.restart_disturbance(scenario)
+
     def truth(self) -> TrueState:
         return self.plant.truth()
 

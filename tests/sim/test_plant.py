@@ -84,3 +84,14 @@ def test_world_takeoff_fly_land_cycle():
     assert w.land()
     w.advance_to(20.0)
     assert w.state is FlightState.LANDED and w.truth().position[2] == 0.0
+
+
+def test_restarting_the_disturbance_replays_the_scenario_from_its_start():
+    p = load_plant_preset("px4")
+    w = World(p, "gust_step_y", seed=2)
+    w.takeoff(1.0)
+    w.advance_to(30.0)
+    before = w.plant.wind_now()
+    w.restart_disturbance()
+    assert w.plant.wind_now() == make_disturbance("gust_step_y", 2).wind(0.0)
+    assert before != w.plant.wind_now()
