@@ -62,7 +62,7 @@ def test_state_reports_mode_fade_reference_and_bias():
     st = ctrl.state
     assert st.mode == TRANSIT and st.fade == 1.0
     assert 0.0 < st.reference[0] < 0.05  # reference just left the start
-    assert st.bias == (0.0, 0.0, 0.0)
+    assert st.bias == pytest.approx((0.0, 0.0, 0.0), abs=1e-5)  # slow integration in T
     near = obs_at((2.0, 0.0, 1.0))
     for _ in range(400):
         ctrl.step(near, target, 0.05)
