@@ -181,7 +181,7 @@ def phase1_table(results: Iterable[TrialResult], protocol: Protocol | None = Non
         f"reach time: first e_p <= {_tolerance_text(results)}, mean over reached wind segments; "
         "yaw: late-stage mean wrapped yaw error under wind"
     )
-    digits = {c: 4 for c in columns[1:5]} | {"Reach time [s]": 2}
+    digits = {c: 4 for c in columns[1:5]} | {"Reach time [s]": 2, "Yaw [rad]": 4}
     return Table("Phase I: late-stage position error", columns, rows, notes, digits)
 
 
