@@ -97,25 +97,39 @@ def collect(run_dirs: Sequence[Path], protocol: str | Path | None = None) -> tup
                 f"{d}: {len(incomplete)} segment(s) without segment_end (run {run.status}); "
                 "left out of tables and metrics"
             )
+        info = run.trial_info()
         for tr in traces.values():
             if not tr.segments:
                 continue
-            group.flown.append(fig.Flown(str(run.meta.get("run_id", d.name)), tr, evaluate_trace(tr, proto)))
+            label = str(info.get((tr.controller, tr.trial), {}).get("label", ""))
+            group.flown.append(fig.Flown(str(run.meta.get("run_id", d.name)), tr, evaluate_trace(tr, proto), label))
         warnings.extend(run.warnings)
     return list(groups.values()), warnings
+
+
+def _table_inputs(g: Group, builders) -> list[tuple[Callable[..., Table], str, list[TrialResult]]]:
+    """Stage A reports its single-waypoint trials (block label "SW") as the method comparison, as in
+    the paper, and the multi-waypoint checks ("MW") in a second table; unlabelled trials count as SW."""
+    if g.kind != "stage_a":
+        return [(b, "", g.results) for b in builders]
+    sw = [f.result for f in g.flown if f.block_label != "MW"]
+    mw = [f.result for f in g.flown if f.block_label == "MW"]
+    out = [(b, "", sw) for b in builders if sw]
+    out += [(b, " — multi-waypoint consistency checks", mw) for b in builders if mw]
+    return out
 
 
 def segment_table(group: Group) -> Table:
     """One row per completed segment: what the eval layer said about it."""
     columns = [
-        "Run", "Controller", "Trial", "Waypoint", "Reached", "Reach time [s]", "Terminal pos err [m]",
+        "Run", "Controller", "Trial", "Block", "Waypoint", "Reached", "Reach time [s]", "Terminal pos err [m]",
         "Terminal yaw err [rad]", "Overshoot [m]", "Hold RMS [m/s]", "Strict", "Grace", "Failure",
     ]
     rows = []
     for f in group.flown:
         for s in f.result.segments:
             rows.append([
-                f.run_id, f.result.controller, f.result.trial, s.label or str(s.index),
+                f.run_id, f.result.controller, f.result.trial, f.block_label or "–", s.label or str(s.index),
                 "yes" if s.reached else "no", s.time_to_reach_s, s.terminal_position_error_m,
                 s.terminal_yaw_error_rad, s.overshoot_m, s.hold_rms_speed_mps,
                 "pass" if s.strict else "fail", "pass" if s.grace else "fail", s.failure or "–",
@@ -171,11 +185,15 @@ def build_report(
         if not g.flown:
             md += ["No completed segment in these runs: nothing to evaluate.", ""]
             continue
-        for build in builders:
-            table = build(g.results, g.protocol)
+        for build, title_suffix, results in _table_inputs(g, builders):
+            table = build(results, g.protocol)
+            if title_suffix:
+                table.title += title_suffix
             tables.append(table)
             md += [table.to_markdown(), ""]
             stem = f"{g.slug}_table" if build.__name__ == f"{g.kind}_table" else f"{g.slug}_{build.__name__}"
+            if title_suffix:
+                stem += "_mw"
             table.to_csv(out_dir / f"{stem}.csv")
             (out_dir / f"{stem}.json").write_text(table.to_json())
         seg = segment_table(g)

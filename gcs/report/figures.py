@@ -34,6 +34,7 @@ class Flown:
     run_id: str
     trace: Trace
     result: TrialResult
+    block_label: str = ""  # the mission block's label from trial_start ("SW", "MW", ...)
 
 
 def _controllers(items: Sequence[Flown]) -> list[str]:
@@ -94,33 +95,39 @@ def _shade_modes(ax: plt.Axes, tau: np.ndarray, modes: np.ndarray) -> set[str]:
     return seen
 
 
-def error_vs_time(items: Sequence[Flown], path: Path, *, title: str, tolerance_m: float | None = None) -> Path:
-    """e_p against time since the segment started: rows = controllers, columns = waypoints.
+def _waypoint_columns(items: Sequence[Flown]) -> list[str]:
+    """One column per waypoint label, in order of first appearance (SW and MW blocks share "T")."""
+    return list(dict.fromkeys(info.label or f"segment {info.index}" for f in items for info in f.trace.segments))
 
-    The background shows the supervisor mode of the first trial in each panel.
+
+def error_vs_time(items: Sequence[Flown], path: Path, *, title: str, tolerance_m: float | None = None) -> Path:
+    """e_p against time since the segment started: rows = controllers, columns = waypoints (by label).
+
+    The background shows the supervisor mode of the first trace drawn in each panel.
     """
     ctrls = _controllers(items)
-    n_wp = max((len(f.trace.segments) for f in items), default=0)
-    n_wp = max(n_wp, 1)
-    fig, axes = plt.subplots(len(ctrls), n_wp, figsize=(3.2 * n_wp, 2.4 * len(ctrls)), squeeze=False, sharey="row")
+    cols = _waypoint_columns(items) or ["(no segment)"]
+    fig, axes = plt.subplots(len(ctrls), len(cols), figsize=(3.2 * len(cols), 2.4 * len(ctrls)), squeeze=False,
+                             sharey="row")
     modes_seen: set[str] = set()
     for r, ctrl in enumerate(ctrls):
         mine = [f for f in items if f.trace.controller == ctrl]
-        for c in range(n_wp):
+        for c, label in enumerate(cols):
             ax = axes[r][c]
             shaded = False
             for k, f in enumerate(mine):
-                if c >= len(f.trace.segments):
-                    continue
-                view = f.trace.segment_slice(c)
-                tau = view.t_rel
-                if not shaded and "mode" in view.extras:
-                    modes_seen |= _shade_modes(ax, tau, view.extras["mode"])
-                    shaded = True
-                # log axis: terminal errors span mm to m; clip at 1 mm so exact hits stay on the plot
-                ax.plot(tau, np.maximum(view.e_pos(), E_FLOOR_M), lw=0.9, color=_colour(k), alpha=0.85)
-                if r == 0 and k == 0:
-                    ax.set_title(view.info.label or f"segment {c}", fontsize=9)
+                for info in f.trace.segments:
+                    if (info.label or f"segment {info.index}") != label:
+                        continue
+                    view = f.trace.segment_slice(info.index)
+                    tau = view.t_rel
+                    if not shaded and "mode" in view.extras:
+                        modes_seen |= _shade_modes(ax, tau, view.extras["mode"])
+                        shaded = True
+                    # log axis: terminal errors span mm to m; clip at 1 mm so exact hits stay on the plot
+                    ax.plot(tau, np.maximum(view.e_pos(), E_FLOOR_M), lw=0.9, color=_colour(k), alpha=0.85)
+            if r == 0:
+                ax.set_title(label, fontsize=9)
             if tolerance_m:
                 ax.axhline(tolerance_m, ls=":", lw=0.8, color="grey")
             ax.set_yscale("log")
@@ -172,7 +179,9 @@ def speed_decay(items: Sequence[Flown], path: Path, *, title: str) -> Path:
 
 
 def late_stage_cloud(items: Sequence[Flown], path: Path, *, title: str, protocol: Protocol) -> Path:
-    """Horizontal offset p - p_t over the last late_window_s of every completed segment, per controller."""
+    """Horizontal offset p - p_t after nominal arrival, per controller: the samples of the last
+    late_window_s of each completed segment that also come after its first reach (segments that
+    end soon after arrival would otherwise smear their approach into the cloud)."""
     ctrls = _controllers(items)
     scenarios = list(dict.fromkeys(f.trace.scenario for f in items))
     fig, axes = plt.subplots(1, len(ctrls), figsize=(3.8 * len(ctrls), 3.9), squeeze=False, sharex=True, sharey=True)
@@ -181,12 +190,14 @@ def late_stage_cloud(items: Sequence[Flown], path: Path, *, title: str, protocol
         for si, scen in enumerate(scenarios):
             pts = []
             for f in (x for x in items if x.trace.controller == ctrl and x.trace.scenario == scen):
+                by_index = {m.index: m for m in f.result.segments}
                 for info in f.trace.segments:
                     view = f.trace.segment_slice(info.index)
                     duration = info.t_end - info.t_start
-                    if view.t.size == 0 or protocol.late_window_s > duration:
+                    m = by_index.get(info.index)
+                    if view.t.size == 0 or protocol.late_window_s > duration or m is None or not m.reached:
                         continue  # same rule as the metrics: no late stage in a short segment
-                    late = view.t_rel >= duration - protocol.late_window_s
+                    late = (view.t_rel >= duration - protocol.late_window_s) & (view.t_rel >= m.time_to_reach_s)
                     pts.append(view.position[late, :2] - np.asarray(info.target.position[:2]))
             if not pts:
                 continue
@@ -205,5 +216,5 @@ def late_stage_cloud(items: Sequence[Flown], path: Path, *, title: str, protocol
     axes[0][0].set_xlim(-lim, lim)
     axes[0][0].set_ylim(-lim, lim)
     axes[0][0].set_ylabel("y - y_t [m]")
-    fig.suptitle(f"{title} (last {protocol.late_window_s:g} s of each segment)")
+    fig.suptitle(f"{title} (last {protocol.late_window_s:g} s of each segment, after first reach)")
     return _save(fig, path)

@@ -433,6 +433,17 @@ class RunData:
             return str((ends[-1].get("data") or {}).get("status", "unknown"))
         return "incomplete"
 
+    def trial_info(self) -> dict[tuple[str, int], dict[str, Any]]:
+        """trial_start data per (controller, trial): block, label ("SW"/"MW"), ... as the sequencer logged them."""
+        out: dict[tuple[str, int], dict[str, Any]] = {}
+        for e in self.events_of("trial_start"):
+            d = dict(e.get("data") or {})
+            try:
+                out.setdefault((str(d.get("controller", "")), int(d.get("trial", 0))), d)
+            except (TypeError, ValueError):
+                self.warnings.append(f"{self.run_dir / EVENTS_JSONL}: trial_start with bad trial {d.get('trial')!r}")
+        return out
+
     def segments(self) -> list[SegmentRecord]:
         """Segments in start order; each paired with its segment_end when one was logged."""
         by_index: dict[int, SegmentRecord] = {}

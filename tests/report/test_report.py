@@ -92,7 +92,7 @@ def test_killed_run_reports_completed_waypoints_only(tmp_path: Path) -> None:
     md = rep.markdown.read_text()
     assert _table_rows(md, "Stage B: mission validation")[0][:3] == ["layered", "1", "2/2"]
     seg_rows = _table_rows(md, "Per waypoint (stage_b, protocol stage_b)")
-    assert [r[3] for r in seg_rows] == ["wp0", "wp1"]
+    assert [r[4] for r in seg_rows] == ["wp0", "wp1"]
     assert any("1 segment(s) without segment_end (run incomplete)" in w for w in rep.warnings)
     assert any("torn last line" in w for w in rep.warnings)
     assert "| k |" in md and "incomplete" in md
