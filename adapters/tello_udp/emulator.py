@@ -474,15 +474,17 @@ class TelloEmulator:
             err = [m.target_xyz[i] - s.position[i] for i in range(3)]
             dist = math.sqrt(sum(e * e for e in err))
             speed = math.sqrt(sum(v * v for v in s.velocity))
-            if dist < cfg.move_tolerance_m and speed < 0.1:
+            if dist < cfg.move_tolerance_m and speed < 0.05:
                 world.set_command(BodyVelocityCommand.zero())
                 self._finish(m, "ok")
                 return
-            # PI position hold toward the goal: the integral beats steady wind,
-            # the way the real drone's optical-flow loop holds position.
+            # PD toward the goal, damped on the measured velocity (about critically damped for
+            # tau ~0.35 s), plus an integral that grows only while the drone is stuck, so steady
+            # wind cannot park it short (the real drone's optical-flow loop holds position).
             for i in range(3):
-                m.integral[i] = max(-1.0, min(1.0, m.integral[i] + err[i] * step))
-            v = [1.5 * err[i] + 0.6 * m.integral[i] for i in range(3)]
+                if speed < 0.15:  # only when stuck, so it does not wind up during the approach
+                    m.integral[i] = max(-1.5, min(1.5, m.integral[i] + 2.0 * err[i] * step))
+            v = [2.5 * err[i] - 0.9 * s.velocity[i] + 1.0 * m.integral[i] for i in range(3)]
             norm = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
             if norm > self._speed_mps:
                 v = [x * self._speed_mps / norm for x in v]
@@ -501,6 +503,7 @@ class TelloEmulator:
 
     def _finish(self, m: _Manoeuvre, reply: str) -> None:
         self._manoeuvre = None
+        self._last_activity = self.now()  # the auto-land timer runs from the end of a manoeuvre
         if reply == "ok":
             self.completed.append(Executed(self.now(), m.text))
         self._reply(reply, m.addr, m.text)
