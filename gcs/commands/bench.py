@@ -56,7 +56,9 @@ def bench(
     seeds: int = typer.Option(10, "--seeds", help="trials per controller and scenario (seeds first-seed, +1, ...)"),
     first_seed: int = typer.Option(0, "--first-seed", help="seed of the first trial"),
     plant: str = typer.Option("tello", "--plant", help="plant preset (tello | px4); also picks controller presets"),
-    targets: Path = typer.Option(DEFAULT_TARGETS, "--targets", help="TOML [[waypoints]] list flown in order"),
+    targets: Path = typer.Option(
+        DEFAULT_TARGETS, "--targets", help="TOML file of waypoints flown in order (like protocols/phase1_targets.toml)"
+    ),
     protocol: str = typer.Option("phase1", "--protocol", help="protocol name or TOML file (windows, tolerances)"),
     out: Path = typer.Option(Path("runs/bench"), "--out", help="directory for JSON and CSV results"),
     workers: int = typer.Option(1, "--workers", help="parallel worker processes"),
@@ -64,7 +66,9 @@ def bench(
     """Run the Phase-I benchmark: controllers x scenarios x seeds, headless, and print Table III.
 
     Same seeds, same numbers, whatever --workers is. Every controller faces the
-    same wind for a given seed.
+    same wind for a given seed. Example:
+
+        gcs bench --plant tello --scenarios stochastic_wind,none --seeds 10 --workers 2 --out runs/bench
     """
     err = Console(stderr=True)
     try:

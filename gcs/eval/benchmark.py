@@ -12,7 +12,8 @@ from __future__ import annotations
 import importlib
 import multiprocessing
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -120,27 +121,43 @@ def run_benchmark(
 ) -> list[TrialResult]:
     """Run every spec; results come back in spec order whatever the worker count.
 
-    ``workers > 1`` uses spawned processes (no fork: safe with threads such as a
-    progress bar). ``on_result`` is called in this process as each trial finishes.
+    ``workers = N > 1`` uses this process plus N - 1 spawned processes (spawn,
+    not fork: safe with threads such as a progress bar). This process runs
+    trials itself while the others start up, so a small batch does not wait
+    for their imports. ``on_result`` is called in this process as each trial finishes.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     results: list[TrialResult | None] = [None] * len(specs)
-    if workers == 1 or len(specs) <= 1:
-        for i, spec in enumerate(specs):
-            results[i] = run_spec(spec)
-            if on_result:
-                on_result(spec, results[i])
+
+    def finish(i: int, result: TrialResult) -> None:
+        results[i] = result
+        if on_result:
+            on_result(specs[i], result)
+
+    pending = deque(range(len(specs)))
+    children = min(workers, len(specs)) - 1
+    if children < 1:
+        while pending:
+            i = pending.popleft()
+            finish(i, run_spec(specs[i]))
         return results  # type: ignore[return-value]
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=ctx) as pool:
-        futures = {pool.submit(run_spec, spec): i for i, spec in enumerate(specs)}
+    with ProcessPoolExecutor(max_workers=children, mp_context=multiprocessing.get_context("spawn")) as pool:
+        in_flight: dict[Future, int] = {}
         try:
-            for fut in as_completed(futures):
-                i = futures[fut]
-                results[i] = fut.result()
-                if on_result:
-                    on_result(specs[i], results[i])
+            while pending or in_flight:
+                # keep every child busy with one trial queued behind the running one
+                while pending and len(in_flight) < 2 * children:
+                    i = pending.pop()  # children take from the back, this process from the front
+                    in_flight[pool.submit(run_spec, specs[i])] = i
+                if pending:
+                    i = pending.popleft()
+                    finish(i, run_spec(specs[i]))
+                    done = [f for f in in_flight if f.done()]
+                else:
+                    done = list(wait(in_flight, return_when=FIRST_COMPLETED).done)
+                for fut in done:
+                    finish(in_flight.pop(fut), fut.result())
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)  # one failed (or Ctrl-C): drop the rest
             raise
