@@ -128,3 +128,15 @@ def test_same_seed_same_numbers_regardless_of_workers(files):
     assert one == two
     # and the seeds matter: different wind, different numbers
     assert one[0]["segments"][0]["late_mean_m"] != one[1]["segments"][0]["late_mean_m"]
+
+
+def test_a_failing_trial_in_a_worker_raises_in_the_caller(files):
+    from gcs.config import ConfigError
+
+    proto, targets = files
+    good = make_specs(["layered"], ["none"], [0, 1, 2], load_targets(targets), load_protocol(proto))
+    bad = make_specs(["layered"], ["none"], [9], load_targets(targets), load_protocol(proto), plant="blimp")
+    with pytest.raises(ConfigError, match="blimp"):
+        run_benchmark(good + bad, workers=2)
+    # more workers than trials is fine
+    assert len(run_benchmark(good[:1], workers=4)) == 1
