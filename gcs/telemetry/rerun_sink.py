@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import threading
+import time
 import uuid
 from collections import deque
 from pathlib import Path
@@ -217,7 +218,8 @@ class RerunSink:
     def _worker(self) -> None:
         assert self._q is not None
         while True:
-            items, stopped = self._q.take(timeout=self.batch_s)
+            self._q.pause(self.batch_s)
+            items, stopped = self._q.take(timeout=0.0)
             try:
                 self._send(items)
             except Exception as exc:  # never let a rerun hiccup stop the worker
@@ -269,6 +271,7 @@ class RerunSink:
             "series/mode": np.fromiter((MODE_CODES.get(r.mode, -1.0) for r in ticks), float, n),
         }
         for entity, values in scalars.items():
+            time.sleep(0)  # hand the GIL back to the control loop between entities
             rec.send_columns(entity, idx, rr.Scalars.columns(scalars=values))
         rec.send_columns("series/command", idx, rr.Scalars.columns(scalars=np.array([r.command for r in ticks], dtype=float)))
         rec.send_columns("series/bias", idx, rr.Scalars.columns(scalars=np.array([r.bias for r in ticks], dtype=float)))

@@ -41,6 +41,7 @@ TICKS_JSONL = "ticks.jsonl"
 EVENTS_JSONL = "events.jsonl"
 TICKS_PARQUET = "ticks.parquet"
 META_JSON = "meta.json"
+WRITER_POLL_S = 0.05  # the writer drains the queues this often
 
 # TickRecord fields that are vectors, and the column suffixes they split into.
 VECTOR_FIELDS: dict[str, tuple[str, ...]] = {
@@ -200,21 +201,20 @@ class RunLogSink:
     def _writer(self, ticks_fh: Any, events_fh: Any) -> None:
         assert self._ticks is not None and self._events is not None
         last_flush = time.monotonic()
-        ticks_done = events_done = False
         try:
-            while not (ticks_done and events_done):
-                if not events_done:  # events are rare: poll without waiting
-                    evs, events_done = self._events.take(timeout=0.0)
-                    for ev in evs:
-                        self._write_event(events_fh, ev.as_dict())
-                if not ticks_done:  # ticks pace the loop: wait at most until the next flush
-                    wait = self._flush_interval_s - (time.monotonic() - last_flush)
-                    recs, ticks_done = self._ticks.take(timeout=min(max(wait, 0.0), 0.1))
-                    for rec in recs:
-                        ticks_fh.write(_json_line(rec.as_dict()))
-                    self._n_ticks += len(recs)
-                else:
-                    time.sleep(0.01)
+            while True:
+                self._ticks.pause(WRITER_POLL_S)
+                evs, events_done = self._events.take(timeout=0.0)
+                for ev in evs:
+                    self._write_event(events_fh, ev.as_dict())
+                recs, ticks_done = self._ticks.take(timeout=0.0)
+                for i, rec in enumerate(recs):
+                    ticks_fh.write(_json_line(rec.as_dict()))
+                    if i % 64 == 63:
+                        time.sleep(0)  # hand the GIL back to the control loop now and then
+                self._n_ticks += len(recs)
+                if events_done and ticks_done:
+                    break
                 if time.monotonic() - last_flush >= self._flush_interval_s:
                     self._flush(ticks_fh, events_fh)
                     last_flush = time.monotonic()
