@@ -1,14 +1,15 @@
 """Compact classical baseline: a PID on the target error with velocity damping.
 
     u = Kp e_t + I - Kd v_hat,          e_t = p_t - p (world)
-    I' = Ki e_t          while u is not saturated and |e_t| <= i_zone,
+    I' = Ki e_t          while u is not saturated and (|e_t| <= i_zone or |v| <= i_speed),
     I' = -K_aw I         while u saturates (conditional integration with bleed),
     |I| <= i_max
 
 Anti-windup: the integral stops integrating and bleeds towards zero while the
-command saturates (transit), only integrates inside the integration zone (so
-the approach itself does not charge it, which is what keeps overshoot low),
-and the norm clamp bounds it. (Textbook
+command saturates (transit), only integrates inside the integration zone or
+once the vehicle is nearly still (so the approach itself does not charge it,
+which keeps overshoot low, while a steady drift that holds the vehicle outside
+the zone is still integrated away), and the norm clamp bounds it. (Textbook
 back-calculation, I' = K_aw (sat(u) - u), drives I far negative when the P
 term alone exceeds the limit and then undershoots; we tried it.) the integral is kept across waypoint
 switches because it mostly holds the steady wind. One fixed law everywhere: no
@@ -34,6 +35,7 @@ class CompactController:
         self._kp, self._ki, self._kd = p.kp_per_s, p.ki_per_s2, p.kd
         self._imax, self._kaw = p.i_max_mps, p.k_aw_per_s
         self._izone2 = p.i_zone_m * p.i_zone_m
+        self._ispeed2 = p.i_speed_mps * p.i_speed_mps
         self._vxy, self._vz, self._rmax, self._max_dt = p.v_max_xy_mps, p.v_max_z_mps, p.yaw_rate_max_radps, p.max_dt_s
         self._kyaw, self._kdyaw = p.kp_yaw_per_s, p.kd_yaw
         self._ix = self._iy = self._iz = 0.0
@@ -66,7 +68,7 @@ class CompactController:
         if saturated:
             k = math.exp(-self._kaw * dt)
             ix, iy, iz = self._ix * k, self._iy * k, self._iz * k
-        elif ex * ex + ey * ey + ez * ez <= self._izone2:
+        elif ex * ex + ey * ey + ez * ez <= self._izone2 or vx * vx + vy * vy + vz * vz <= self._ispeed2:
             ki = self._ki * dt
             ix, iy, iz = self._ix + ki * ex, self._iy + ki * ey, self._iz + ki * ez
         else:
