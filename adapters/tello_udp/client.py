@@ -184,6 +184,14 @@ class TelloVehicle:
         return self._clock.now() if self._clock is not None else asyncio.get_running_loop().time()
 
     @property
+    def clock(self) -> _Clock:
+        """The clock this adapter stamps with (the one given, else the event loop's wall clock)."""
+        if self._clock is None:
+            from gcs.runtime.clock import WallClock
+            self._clock = WallClock()
+        return self._clock
+
+    @property
     def local_port(self) -> int:
         if self._cmd_transport is None:
             raise RuntimeError("TelloVehicle is not open")

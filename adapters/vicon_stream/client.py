@@ -206,7 +206,7 @@ class ViconUdpPoseSource:
 class MotionCaptureConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    backend: str = Field("vicon", description="motioncapture type: vicon, optitrack, qualisys, vrpn, mock ...")
+    system: str = Field("vicon", description="motioncapture type: vicon, optitrack, qualisys, vrpn, mock ...")
     hostname: str = "localhost"
     object_name: str = Field(min_length=1)
     stale_after_s: float = Field(0.2, gt=0)
@@ -255,10 +255,10 @@ class MotionCapturePoseSource:
         mc_mod = _import_motioncapture()
         cfg = {"hostname": self.config.hostname, **self.config.options}
         try:
-            self._mc = await asyncio.to_thread(mc_mod.connect, self.config.backend, cfg)
+            self._mc = await asyncio.to_thread(mc_mod.connect, self.config.system, cfg)
         except RuntimeError as exc:
             raise ConnectionError(
-                f"motioncapture backend {self.config.backend!r} at {self.config.hostname!r}: {exc}"
+                f"motioncapture system {self.config.system!r} at {self.config.hostname!r}: {exc}"
             ) from None
         self._loop = asyncio.get_running_loop()
         self._stop.clear()

@@ -17,7 +17,7 @@ from __future__ import annotations
 import asyncio
 import random
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from gcs.adapters.vicon_stream import protocol as V
 from gcs.adapters.vicon_stream.client import DEFAULT_PORT
@@ -62,6 +62,13 @@ class ViconEmulatorConfig(BaseModel):
     drive_world: bool = False
     faults: ViconFaults = Field(default_factory=ViconFaults)
 
+    @field_validator("pad_to")
+    @classmethod
+    def _known_pad(cls, v: int | None) -> int | None:
+        if v is not None and v not in V.PAD_SIZES:
+            raise ValueError(f"pad_to must be one of {V.PAD_SIZES} (or None), got {v}")
+        return v
+
 
 class ViconEmulator:
     """``async with ViconEmulator(world, config):`` streams until exit."""
@@ -69,8 +76,6 @@ class ViconEmulator:
     def __init__(self, world: World, config: ViconEmulatorConfig | None = None) -> None:
         self.world = world
         self.config = config or ViconEmulatorConfig()
-        if self.config.pad_to is not None and self.config.pad_to not in V.PAD_SIZES:
-            raise ValueError(f"pad_to must be one of {V.PAD_SIZES}, got {self.config.pad_to}")
         self.frame = self.config.first_frame
         self.counters: dict[str, int] = {k: 0 for k in ("sent", "lost", "garbage", "occluded")}
         self._rng = random.Random(f"vicon-emulator:{self.config.faults.seed}")

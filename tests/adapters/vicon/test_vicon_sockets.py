@@ -152,7 +152,7 @@ def test_emulator_faults_reach_the_source_and_never_stop_it():
 
 def test_motioncapture_mock_backend():
     async def main():
-        cfg = MotionCaptureConfig(backend="mock", object_name="tello",
+        cfg = MotionCaptureConfig(system="mock", object_name="tello",
                                   options={"rigid_bodies": "tello(1.0,2.0,0.5,0.7071068,0,0,0.7071068);wand(9,9,9,1,0,0,0)",
                                            "frequency": "200"})
         src = MotionCapturePoseSource(cfg)
@@ -166,7 +166,7 @@ def test_motioncapture_mock_backend():
         assert s.yaw == pytest.approx(math.pi / 2, abs=1e-5)
         assert [g.frame for g in got[:3]] == [1, 2, 3]
 
-        missing = MotionCapturePoseSource(MotionCaptureConfig(backend="mock", object_name="nobody",
+        missing = MotionCapturePoseSource(MotionCaptureConfig(system="mock", object_name="nobody",
                                                                options={"rigid_bodies": "tello(0,0,0,1,0,0,0)"}))
         async with missing:
             await wait_for(lambda: missing.counters["occluded"] >= 2, what="occluded frames")
@@ -176,7 +176,7 @@ def test_motioncapture_mock_backend():
 
 def test_motioncapture_missing_package_gives_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "motioncapture", None)
-    src = MotionCapturePoseSource(MotionCaptureConfig(backend="mock", object_name="x"))
+    src = MotionCapturePoseSource(MotionCaptureConfig(system="mock", object_name="x"))
     with pytest.raises(ImportError, match=r"pip install 'gcs\[vicon-sdk\]'"):
         run(src.__aenter__())
 
