@@ -7,13 +7,14 @@ Example::
 Controllers x scenarios x seeds, headless and in-process (``gcs.sim.run_trial``);
 prints the Phase-I table and writes, into ``--out``: ``trials.json`` (every
 trial, every segment metric, plus the run's settings), ``segments.csv`` (one
-row per trial segment), ``phase1_table.{csv,json,md}``.
+row per trial segment), ``trials.csv`` (one row per trial), ``phase1_table.{csv,json,md}``.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import typer
@@ -30,7 +31,7 @@ from gcs.eval.benchmark import (
     run_benchmark,
     segment_length_s,
 )
-from gcs.eval.metrics import TrialResult
+from gcs.eval.metrics import TrialResult, late_stage_stats, nanmean
 from gcs.eval.protocol import load_protocol
 from gcs.eval.tables import phase1_table
 
@@ -146,14 +147,35 @@ SEGMENT_COLUMNS = (
 )
 
 
+TRIAL_COLUMNS = (
+    "controller", "scenario", "wind", "trial", "seed", "segments_reached", "segments_total", "late_mean_m",
+    "late_std_m", "mean_time_to_reach_s", "mission_time_s", "strict_passed", "grace_passed", "final_position_error_m",
+)
+
+
+def trial_row(r: TrialResult) -> list:
+    mean, std = late_stage_stats(r.segments)
+    values = (
+        r.controller, r.scenario, r.wind, r.trial, r.seed, r.segments_reached, r.segments_total, mean, std,
+        nanmean(s.time_to_reach_s for s in r.segments if s.reached), r.mission_time_s, r.strict_passed,
+        r.grace_passed, r.final_position_error_m,
+    )
+    return ["" if isinstance(v, float) and math.isnan(v) else v for v in values]
+
+
 def write_outputs(out: Path, results: list[TrialResult], table, settings: dict) -> list[Path]:
-    """trials.json, segments.csv and the table as CSV, JSON and Markdown."""
+    """trials.json, trials.csv, segments.csv and the table as CSV, JSON and Markdown."""
     out.mkdir(parents=True, exist_ok=True)
     trials = out / "trials.json"
     trials.write_text(
         json.dumps({"settings": settings, "trials": [r.to_dict() for r in results], "table": table.to_dict()},
                    indent=1, allow_nan=False)
     )
+    trials_csv = out / "trials.csv"
+    with trials_csv.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(TRIAL_COLUMNS)
+        w.writerows(trial_row(r) for r in results)
     seg_csv = out / "segments.csv"
     with seg_csv.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -164,7 +186,7 @@ def write_outputs(out: Path, results: list[TrialResult], table, settings: dict) 
                 row = {**{k: d[k] for k in ("controller", "scenario", "wind", "trial", "seed")}, **s,
                        "segment": s["index"]}
                 w.writerow(["" if row[c] is None else row[c] for c in SEGMENT_COLUMNS])
-    paths = [trials, seg_csv, table.to_csv(out / "phase1_table.csv")]
+    paths = [trials, trials_csv, seg_csv, table.to_csv(out / "phase1_table.csv")]
     (out / "phase1_table.json").write_text(table.to_json())
     (out / "phase1_table.md").write_text(table.to_markdown())
     return paths + [out / "phase1_table.json", out / "phase1_table.md"]

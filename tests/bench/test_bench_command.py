@@ -78,6 +78,8 @@ def test_bench_runs_and_writes_results(tmp_path, files):
     assert all(len(t["segments"]) == 2 for t in data["trials"])
     rows = (out / "segments.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + 8 * 2
+    rows = (out / "trials.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 8 and rows[1].startswith("layered,none,False,0,0,")
     table = json.loads((out / "phase1_table.json").read_text())
     assert [row[0] for row in table["rows"]] == ["layered", "compact"]
     assert (out / "phase1_table.md").read_text().startswith("**Phase I")
