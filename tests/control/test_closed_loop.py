@@ -51,3 +51,43 @@ def test_bias_state_rejects_a_constant_disturbance_with_the_right_sign():
     trace0 = run_trial(no_bias, plant, wind, target, seed=1, segment_s=20.0)
     e0, _, _ = final_errors(trace0, 0)
     assert e0 > 5 * e_p and trace0.position[-1, 1] > 0.0
+
+
+def test_compact_integral_does_not_wind_up_during_a_saturated_approach():
+    plant = load_plant_preset("tello")
+    ctrl = make_controller("compact")
+    far = [Target((4.0, 0.0, 1.0), 0.0)]
+    trace = run_trial(ctrl, plant, "none", far, seed=2, segment_s=12.0)
+    bias = np.linalg.norm(trace.extras["bias"], axis=1)
+    saturated = np.hypot(trace.extras["command"][:, 0], trace.extras["command"][:, 1]) >= 0.999
+    assert saturated.sum() > 40  # a long stretch at the speed limit ...
+    assert bias[saturated].max() < 0.02  # ... during which the integral stays empty
+    overshoot = trace.position[:, 0].max() - 4.0
+    assert overshoot < 0.05
+
+
+def late_mean(trace, late_s=5.0):
+    errs = []
+    for info in trace.segments:
+        view = trace.segment_slice(info.index)
+        late = view.t >= info.t_end - late_s - 1e-9
+        errs.append(np.linalg.norm(view.position[late] - np.asarray(info.target.position), axis=1))
+    return float(np.concatenate(errs).mean())
+
+
+def test_layered_beats_both_baselines_late_stage_under_stochastic_wind():
+    """A regression guard on the tuned presets (3 seeds; the full figure comes from `gcs bench`)."""
+    plant = load_plant_preset("tello")
+    targets = [Target((1.5, 0.0, 1.0), 0.0), Target((1.5, 1.5, 1.5), 1.5708), Target((0.0, 1.0, 1.2), 3.1416)]
+    means = {}
+    for name in ("layered", "compact", "aggressive"):
+        means[name] = np.mean([
+            late_mean(run_trial(make_controller(name), plant, "stochastic_wind", targets, seed=s,
+                                segment_s=15.0, record_extras=False))
+            for s in range(3)
+        ])
+    assert means["layered"] < 0.7 * means["compact"], means
+    assert means["layered"] < 0.7 * means["aggressive"], means
+    calm = late_mean(run_trial(make_controller("layered"), plant, "none", targets, seed=0, segment_s=15.0,
+                               record_extras=False))
+    assert calm <= 0.005
