@@ -16,6 +16,7 @@ import csv
 import json
 import math
 from pathlib import Path
+from typing import Optional
 
 import typer
 from rich.console import Console
@@ -63,6 +64,9 @@ def bench(
     protocol: str = typer.Option("phase1", "--protocol", help="protocol name or TOML file (windows, tolerances)"),
     out: Path = typer.Option(Path("runs/bench"), "--out", help="directory for JSON and CSV results"),
     workers: int = typer.Option(1, "--workers", help="parallel worker processes"),
+    bias_map: Optional[Path] = typer.Option(
+        None, "--bias-map", help="target bias map (.npz) for the benchmark-only 'layered+map' controller"
+    ),
 ) -> None:
     """Run the Phase-I benchmark: controllers x scenarios x seeds, headless, and print Table III.
 
@@ -73,7 +77,7 @@ def bench(
     """
     err = Console(stderr=True)
     try:
-        specs = _plan(controllers, scenarios, seeds, first_seed, plant, targets, protocol, workers)
+        specs = _plan(controllers, scenarios, seeds, first_seed, plant, targets, protocol, workers, bias_map)
         results = _run(specs, workers, err)
     except (ConfigError, typer.BadParameter) as exc:
         msg = exc.format_message() if isinstance(exc, typer.BadParameter) else str(exc)
@@ -92,7 +96,7 @@ def bench(
 
 def _plan(
     controllers: str, scenarios: str, seeds: int, first_seed: int, plant: str, targets: Path, protocol: str,
-    workers: int,
+    workers: int, bias_map: Path | None,
 ) -> list[TrialSpec]:
     from gcs.control import available_controllers
     from gcs.sim import SCENARIOS, load_plant_preset
@@ -107,10 +111,14 @@ def _plan(
     proto = load_protocol(protocol)
     segment_length_s(proto)
     targets_list = load_targets(targets)
-    specs = make_specs(ctrl, scen, range(first_seed, first_seed + seeds), targets_list, proto, plant=plant)
+    if bias_map is not None and not any(c.endswith("+map") for c in ctrl):
+        raise typer.BadParameter("--bias-map is only used by the 'layered+map' controller; add it to --controllers")
+    specs = make_specs(ctrl, scen, range(first_seed, first_seed + seeds), targets_list, proto, plant=plant,
+                       bias_map=bias_map)
     factory = controller_factory(specs[0].factory)
-    for c in ctrl:  # a missing controller preset for this plant fails before any trial runs
-        factory(c, None, plant)
+    # a missing preset or bias map fails here, before any trial runs
+    for spec in {s.controller: s for s in specs}.values():
+        factory(spec.controller, spec.controller_preset, plant, **({"bias_map": spec.bias_map} if spec.bias_map else {}))
     return specs
 
 
@@ -137,6 +145,7 @@ def _settings(specs: list[TrialSpec], workers: int, targets: Path) -> dict:
         "targets": [{"position": list(t.position), "yaw": t.yaw} for t in s.targets],
         "protocol": s.protocol.model_dump(),
         "workers": workers,
+        "bias_map": next((x.bias_map for x in specs if x.bias_map), None),
     }
 
 

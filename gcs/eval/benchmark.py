@@ -63,6 +63,7 @@ class TrialSpec:
     trial: int = 0
     dt_s: float = 0.05  # control period (the paper's stacks ran at 20 Hz)
     factory: str = DEFAULT_FACTORY  # "module:function" building a controller (name, preset, vehicle)
+    bias_map: str | None = None  # .npz for the benchmark-only "layered+map" extension
 
 
 def controller_factory(factory: str) -> Callable:
@@ -84,7 +85,8 @@ def run_spec(spec: TrialSpec) -> TrialResult:
     """Fly and evaluate one trial (top-level so a spawned worker can run it)."""
     from gcs.sim import load_plant_preset, run_trial
 
-    controller = controller_factory(spec.factory)(spec.controller, spec.controller_preset, spec.plant)
+    extra = {"bias_map": spec.bias_map} if spec.bias_map is not None else {}
+    controller = controller_factory(spec.factory)(spec.controller, spec.controller_preset, spec.plant, **extra)
     trace = run_trial(
         controller, load_plant_preset(spec.plant), spec.scenario, spec.targets, spec.seed,
         dt=spec.dt_s, segment_s=segment_length_s(spec.protocol), record_extras=False,
@@ -104,10 +106,15 @@ def make_specs(
     plant: str = "tello",
     dt_s: float = 0.05,
     factory: str = DEFAULT_FACTORY,
+    bias_map: str | Path | None = None,
 ) -> list[TrialSpec]:
-    """The full grid, controller-major; trial numbers count seeds within a (controller, scenario)."""
+    """The full grid, controller-major; trial numbers count seeds within a (controller, scenario).
+
+    ``bias_map`` goes only to the benchmark-only map controllers (names ending in ``+map``).
+    """
     return [
-        TrialSpec(c, s, seed, tuple(targets), protocol, plant=plant, trial=i, dt_s=dt_s, factory=factory)
+        TrialSpec(c, s, seed, tuple(targets), protocol, plant=plant, trial=i, dt_s=dt_s, factory=factory,
+                  bias_map=str(bias_map) if bias_map is not None and c.endswith("+map") else None)
         for c in controllers
         for s in scenarios
         for i, seed in enumerate(seeds)

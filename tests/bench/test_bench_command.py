@@ -96,6 +96,9 @@ def test_bench_runs_and_writes_results(tmp_path, files):
         (["--protocol", "stage_b"], "no segment_s"),
         (["--protocol", "/nonexistent/p.toml"], "/nonexistent/p.toml: file not found"),
         (["--targets", "/nonexistent/t.toml"], "/nonexistent/t.toml: file not found"),
+        (["--controllers", "layered+map"], "needs bias_map"),
+        (["--bias-map", "/nonexistent/m.npz"], "only used by the 'layered+map' controller"),
+        (["--controllers", "layered+map", "--bias-map", "/nonexistent/m.npz"], "/nonexistent/m.npz"),
     ],
 )
 def test_bad_arguments_end_with_one_line_error(tmp_path, args, needle):
