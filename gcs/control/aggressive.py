@@ -9,9 +9,7 @@ a steady offset (d / Kp) under a persistent disturbance.
 
 from __future__ import annotations
 
-import math
-
-from gcs.control.frames import wrap_angle
+from gcs.control.frames import world_to_body, wrap_angle
 from gcs.control.params import AggressiveParams
 from gcs.control.saturation import bound_angle, bound_inputs, bound_position, saturate_velocity
 from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target, Vec3
@@ -50,8 +48,8 @@ class AggressiveController:
         r = self._kyaw * wrap_angle(self._goal_yaw - yaw) - self._kdyaw * yaw_rate
         rmax = self._rmax
         r = rmax if r > rmax else (-rmax if r < -rmax else r)
-        c, s = math.cos(yaw), math.sin(yaw)
-        return BodyVelocityCommand(c * ux + s * uy, -s * ux + c * uy, uz, r)
+        bx, by = world_to_body(ux, uy, yaw)
+        return BodyVelocityCommand(bx, by, uz, r)
 
     @property
     def state(self) -> ControllerState:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from gcs.control.frames import wrap_angle
+from gcs.control.frames import world_to_body, wrap_angle
 from gcs.control.params import CompactParams
 from gcs.control.saturation import bound_angle, bound_dt, bound_inputs, bound_position, saturate_velocity
 from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target, Vec3
@@ -82,8 +82,8 @@ class CompactController:
         r = self._kyaw * wrap_angle(self._goal_yaw - yaw) - self._kdyaw * yaw_rate
         rmax = self._rmax
         r = rmax if r > rmax else (-rmax if r < -rmax else r)
-        c, s = math.cos(yaw), math.sin(yaw)
-        return BodyVelocityCommand(c * sx + s * sy, -s * sx + c * sy, sz, r)
+        bx, by = world_to_body(sx, sy, yaw)
+        return BodyVelocityCommand(bx, by, sz, r)
 
     @property
     def state(self) -> ControllerState:

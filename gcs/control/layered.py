@@ -33,7 +33,7 @@ import math
 
 from gcs.control.approach import MinJerkReference, approach_duration, fade_alpha, min_jerk_profile
 from gcs.control.bias_state import BiasState
-from gcs.control.frames import wrap_angle
+from gcs.control.frames import world_to_body, wrap_angle
 from gcs.control.params import LayeredParams
 from gcs.control.saturation import bound_angle, bound_dt, bound_inputs, bound_position, saturate_velocity
 from gcs.control.supervisor import TRANSIT, Supervisor
@@ -175,10 +175,7 @@ class LayeredController:
         r = rmax if r > rmax else (-rmax if r < -rmax else r)
 
         # 7. world -> body, then bound the per-step change of the command
-        c = math.cos(yaw)
-        sn = math.sin(yaw)
-        bx = c * ux + sn * uy
-        by = -sn * ux + c * uy
+        bx, by = world_to_body(ux, uy, yaw)
         qx, qy, qz = self._prev
         jx, jy, jz = bx - qx, by - qy, uz - qz
         jn = math.sqrt(jx * jx + jy * jy + jz * jz)
