@@ -98,6 +98,22 @@ class LiveStatus:
                 + (f"  [{self.last_event}]" if self.last_event else ""))
 
 
+def _scene_meta(m: Mission, vehicle_kind: str) -> dict[str, Any]:
+    """What viewers draw around the flight: waypoints and the layered supervisor's radii."""
+    waypoints: list[tuple[float, float, float]] = []
+    for b in m.blocks:
+        for w in b.waypoints:
+            if w.position not in waypoints:
+                waypoints.append(w.position)
+    radii: dict[str, float] = {}
+    layered = next((b for b in m.blocks if b.controller.startswith("layered")), None)
+    if layered is not None:
+        from gcs.control import make_controller
+        p = make_controller("layered", preset=layered.preset, vehicle=vehicle_kind).params
+        radii = {"settle": p.r_settle_m, "in": p.r_in_m}
+    return {"waypoints": waypoints, "terminal_radii": radii}
+
+
 def controller_factory(vehicle_kind: str) -> Callable[[Block], Any]:
     from gcs.control import make_controller
 
@@ -120,6 +136,7 @@ def _sinks(setup: FlightSetup, opts: FlightOptions, run_id: str, run_dir: Path,
     meta = {"run_id": run_id, "seed": opts.seed, "mission": m.name, "mission_kind": m.kind,
             "vehicle": setup.vehicle_name, "vehicle_kind": setup.vehicle_kind, "scenario": m.scenario,
             "rate_hz": m.rate_hz, "virtual_clock": isinstance(setup.clock, VirtualClock), **setup.meta}
+    meta.update(_scene_meta(m, setup.vehicle_kind))
     copies = {"mission": m.source} if m.source else {}
     if m.protocol_path is not None:
         copies["protocol"] = m.protocol_path
@@ -132,7 +149,8 @@ def _sinks(setup: FlightSetup, opts: FlightOptions, run_id: str, run_dir: Path,
         mode, _, path = opts.rerun.partition(":")
         if mode == "save" and not path:
             path = str(run_dir / "recording.rrd")
-        sinks.append(RerunSink(mode=mode, path=path or None, run_id=run_id, meta=meta))
+        sinks.append(RerunSink(mode, Path(path) if path else None, run_id=run_id, meta=meta,
+                               waypoints=meta["waypoints"]))
     if opts.mqtt is not None:
         from gcs.telemetry.mqtt_bridge import MqttBridge
         sinks.append(MqttBridge(setup.vehicle_name, opts.mqtt, on_command=operator, run_id=run_id))

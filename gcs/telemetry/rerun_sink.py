@@ -198,6 +198,9 @@ class RerunSink:
         self._waypoint_labels: list[str] = []
         for wp in self._initial_waypoints:
             self._add_waypoint(tuple(wp), f"wp{len(self._waypoints)}")  # type: ignore[arg-type]
+        if self._waypoints:  # the mission's waypoints are known up front: show them from the start
+            rec.log("world/waypoints", rr.Points3D(self._waypoints, labels=self._waypoint_labels, radii=0.03,
+                                                   colors=[200, 200, 200]), static=True)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=self.trail_len)
         self._last_mode: str | None = None
         self._thread = threading.Thread(target=self._worker, name="rerun-sink", daemon=True)
