@@ -89,3 +89,41 @@ def test_save_needs_a_path() -> None:
         RerunSink("save")
     with pytest.raises(ValueError, match="spawn, serve or save"):
         RerunSink("print")  # type: ignore[arg-type]
+
+
+def test_radii_and_lossless_from_runtime_meta() -> None:
+    from gcs.telemetry.rerun_sink import terminal_radii
+
+    assert terminal_radii({"terminal_radii": {"r_settle": 0.15, "bad": "x"}}) == {"r_settle": 0.15}
+    assert terminal_radii({"r_settle_m": 0.15, "r_in_m": 0.5, "rate_hz": 20.0, "r_flag_m": True}) == {
+        "settle": 0.15, "in": 0.5,
+    }
+    sink = RerunSink("save", Path("x.rrd"), meta={"run_id": "r7", "virtual_clock": True, "r_in_m": 0.5})
+    assert sink.run_id == "r7" and sink.radii == {"in": 0.5} and sink._lossless
+
+
+@pytest.mark.slow
+def test_dry_run_recording_has_one_sample_per_logged_tick(tmp_path: Path) -> None:
+    """The runtime's own `--rerun save` recording against its own run log."""
+    import subprocess
+    import sys
+
+    from gcs.telemetry.runlog import read_run
+
+    runs = tmp_path / "runs"
+    proc = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "dry-run", "stage_b", "--vehicle", "sim", "--repeats", "1",
+         "--rerun", "save", "--runs-dir", str(runs), "--quiet"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (run_dir,) = list(runs.iterdir())
+    run = read_run(run_dir)
+    times, static, _ = _read(run_dir / "recording.rrd")
+    tick_t = np.asarray(run.ticks["t"])
+    assert run.n_ticks > 100
+    for entity in PER_TICK_ENTITIES:
+        got = np.sort(np.array(times["/" + entity]))
+        assert len(got) == run.n_ticks, entity
+        np.testing.assert_allclose(got, np.sort(tick_t), atol=1e-6, err_msg=entity)
+    assert len(times["/world/target"]) == len(run.segments())
