@@ -5,7 +5,8 @@ Definitions (every window and tolerance from the :class:`Protocol`):
 - ``e_p`` = ||p - p_t||, ``e_yaw`` = |wrap(psi - psi_t)|, ``speed`` = ||v||; ``tau`` =
   time since the segment started; ``D`` = segment duration (t_end - t_start).
 - reached: e_p <= reach_tolerance_m at some sample; time_to_reach_s: tau of the
-  first such sample (NaN if never).
+  first such sample (NaN if never). min_position_error_m (closest approach)
+  gives the reach rate at any other tolerance (:func:`reach_rate`).
 - overshoot_m (peak overshoot): the approach direction u points from the first
   sample of the segment to the target; after first reach, the largest progress
   beyond the target along u, max(0, max (p - p_t)·u). NaN if never reached or
@@ -68,6 +69,7 @@ class SegmentMetrics:
     grace_reason: str
     failure: str | None  # Strict failure label, None when Strict passed
     complete: bool = True
+    min_position_error_m: float = NAN  # closest approach: reach rate at any other tolerance
 
 
 @dataclass(frozen=True)
@@ -247,6 +249,7 @@ def segment_metrics(
         grace_reason=gr.reason,
         failure=failure_label(tau, e_p, e_yaw, speed, protocol, st),
         complete=complete,
+        min_position_error_m=float(e_p.min()),
     )
 
 
@@ -353,6 +356,14 @@ def hold_rms(segments: Iterable[SegmentMetrics]) -> float:
     return pooled_rms([s.hold_n for s in segs], [s.hold_rms_speed_mps for s in segs])
 
 
-def reach_counts(segments: Iterable[SegmentMetrics]) -> tuple[int, int]:
+def reach_counts(segments: Iterable[SegmentMetrics], tolerance_m: float | None = None) -> tuple[int, int]:
+    """(reached, total) at the protocol's tolerance, or at ``tolerance_m`` (closest approach <= it)."""
     segs = list(segments)
-    return sum(s.reached for s in segs), len(segs)
+    if tolerance_m is None:
+        return sum(s.reached for s in segs), len(segs)
+    return sum(s.min_position_error_m <= tolerance_m for s in segs), len(segs)
+
+
+def reach_rate(segments: Iterable[SegmentMetrics], tolerance_m: float | None = None) -> float:
+    n, total = reach_counts(segments, tolerance_m)
+    return n / total if total else NAN

@@ -15,6 +15,7 @@ from gcs.eval.metrics import (
     pooled_mean_std,
     pooled_rms,
     reach_counts,
+    reach_rate,
     segment_metrics,
 )
 from gcs.eval.trace import SegmentInfo, Trace
@@ -73,6 +74,7 @@ def test_approach_time_to_reach_overshoot_and_hold(protocol):
     assert m.overshoot_m == pytest.approx(0.3, abs=1e-9)
     assert m.hold_rms_speed_mps == pytest.approx(0.2)
     assert m.final_position_error_m == pytest.approx(0.0, abs=1e-9)
+    assert m.min_position_error_m == pytest.approx(0.0, abs=1e-9)
 
 
 def test_overshoot_is_measured_along_the_approach_direction(protocol):
@@ -164,3 +166,10 @@ def test_trial_result_json_round_trip(protocol):
     assert math.isnan(back.segments[0].overshoot_m) and math.isnan(r.segments[0].overshoot_m)
     assert back.segments[0].target_position == r.segments[0].target_position
     assert back.strict_success == r.strict_success
+
+
+def test_reach_rate_at_another_tolerance(protocol):
+    r = evaluate_trace(two_segment_trace(), protocol)  # holds 0.02 m and 0.06 m off
+    assert reach_counts(r.segments) == (2, 2)  # protocol tolerance 0.5 m
+    assert reach_counts(r.segments, 0.05) == (1, 2)
+    assert reach_rate(r.segments, 0.01) == 0.0 and reach_rate(r.segments, 0.1) == 1.0
