@@ -157,3 +157,57 @@ def record_bias_map(
         rec.finish()
         samples.extend(rec.samples)
     return build_bias_map(samples)
+
+
+def build_from_benchmark(
+    out: str | Path, *, plant: str = "tello", scenario: str = "stochastic_wind", seeds: Iterable[int] = range(10),
+    targets: str | Path | None = None, segment_s: float = 15.0, preset: str | Path | None = None,
+) -> TargetBiasMap:
+    """Fly the plain layered controller through the benchmark targets headless and save the map.
+
+    Use seeds disjoint from the ones the map is evaluated on.
+    """
+    from gcs.control import make_controller
+    from gcs.eval.benchmark import DEFAULT_TARGETS, load_targets
+    from gcs.sim import load_plant_preset, run_trial
+
+    plant_params = load_plant_preset(plant)
+    target_list = load_targets(targets if targets is not None else DEFAULT_TARGETS)
+    m = record_bias_map(
+        lambda: make_controller("layered", preset, plant),
+        lambda c, s: run_trial(c, plant_params, scenario, target_list, seed=s, segment_s=segment_s,
+                               record_extras=False),
+        seeds,
+    )
+    m.save(out)
+    return m
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m gcs.control.bias_map OUT.npz [--plant tello] [--scenario ...] [--seeds 100:110]``"""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m gcs.control.bias_map",
+                                 description="Build the benchmark-only target bias map (layered+map) from headless trials.")
+    ap.add_argument("out", type=Path, help="output .npz")
+    ap.add_argument("--plant", default="tello")
+    ap.add_argument("--scenario", default="stochastic_wind")
+    ap.add_argument("--seeds", default="100:110", help="first:stop (disjoint from the evaluation seeds)")
+    ap.add_argument("--targets", type=Path, default=None, help="target list TOML (default: Phase-I list)")
+    args = ap.parse_args(argv)
+    try:
+        lo, _, hi = args.seeds.partition(":")
+        seeds = range(int(lo), int(hi)) if hi else range(int(lo), int(lo) + 1)
+    except ValueError:
+        ap.error(f"--seeds {args.seeds!r}: expected first:stop, e.g. 100:110")
+    try:
+        m = build_from_benchmark(args.out, plant=args.plant, scenario=args.scenario, seeds=seeds, targets=args.targets)
+    except (ConfigError, ValueError) as exc:
+        print(f"error: {exc}")
+        return 2
+    print(f"{args.out}: {len(m)} targets from {len(seeds)} trials")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -79,3 +79,15 @@ def test_recorder_passes_commands_through_unchanged():
     a.reset(o, t)
     b.reset(o, t)
     assert a.step(o, t, 0.05) == b.step(o, t, 0.05)
+
+
+def test_build_tool_writes_a_loadable_map_and_rejects_bad_seeds(tmp_path, capsys):
+    from gcs.control.bias_map import main
+
+    out = tmp_path / "m.npz"
+    assert main([str(out), "--seeds", "0:1"]) == 0
+    assert len(TargetBiasMap.load(out)) == 5  # the Phase-I list has five waypoints
+    assert main([str(out), "--scenario", "typhoon", "--seeds", "0:1"]) == 2
+    assert "unknown disturbance scenario 'typhoon'" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main([str(out), "--seeds", "x"])

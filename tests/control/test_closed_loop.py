@@ -1,6 +1,5 @@
 """Short closed loops on the reference plant (gcs.sim): settling and drift rejection."""
 
-
 import numpy as np
 import pytest
 
