@@ -12,7 +12,6 @@ run ``rerun recording.rrd`` there.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import sys
@@ -21,6 +20,8 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+
+from gcs.telemetry.rerun_sink import has_display
 
 RECORDING_NAME = "recording.rrd"
 
@@ -61,12 +62,6 @@ def find_viewer() -> list[str]:
             raise WatchError("the rerun viewer is not installed (pip install rerun-sdk)") from None
         return [sys.executable, "-m", "rerun"]
     return [exe]
-
-
-def has_display() -> bool:
-    if sys.platform != "linux":
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def watch(

@@ -25,6 +25,8 @@ collects them for ``batch_s`` and sends each entity as one column
 from __future__ import annotations
 
 import asyncio
+import os
+import sys
 import threading
 import time
 import uuid
@@ -53,6 +55,13 @@ PER_TICK_ENTITIES = (
     "series/bias",
 )
 RerunMode = Literal["spawn", "serve", "save"]
+
+
+def has_display() -> bool:
+    """Whether a viewer window can open here (on Linux: an X11 or Wayland display is set)."""
+    if sys.platform != "linux":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def terminal_radii(meta: dict[str, Any]) -> dict[str, float]:
@@ -173,6 +182,11 @@ class RerunSink:
     def _open(self) -> None:
         import rerun as rr
 
+        if self.mode == "spawn" and not has_display():
+            raise RerunSinkError(
+                "rerun spawn: no graphical display (DISPLAY/WAYLAND_DISPLAY unset) for the viewer; "
+                "use --rerun save (then `gcs watch RUN` where there is a display) or --rerun serve"
+            )
         rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4())
         blueprint = default_blueprint()
         try:

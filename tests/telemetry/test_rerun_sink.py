@@ -127,3 +127,20 @@ def test_dry_run_recording_has_one_sample_per_logged_tick(tmp_path: Path) -> Non
         assert len(got) == run.n_ticks, entity
         np.testing.assert_allclose(got, np.sort(tick_t), atol=1e-6, err_msg=entity)
     assert len(times["/world/target"]) == len(run.segments())
+
+
+def test_spawn_without_display_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from gcs.telemetry.rerun_sink import RerunSinkError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+
+    async def main() -> None:
+        async with RerunSink("spawn"):
+            pass
+
+    with pytest.raises(RerunSinkError, match="no graphical display"):
+        asyncio.run(main())
