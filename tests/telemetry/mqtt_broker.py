@@ -66,6 +66,8 @@ class Broker:
     port: int
     workdir: Path
     proc: subprocess.Popen | None = None
+    tls: bool = False
+    ca_file: Path | None = None
     log: Path = field(init=False)
 
     def __post_init__(self) -> None:
@@ -80,8 +82,13 @@ class Broker:
             subprocess.run([passwd, *flags, str(pw_file), user, password(user)], check=True, capture_output=True)
         (self.workdir / "acl").write_text(ACL)
         conf = self.workdir / "mosquitto.conf"
+        tls_lines = ""
+        if self.tls:
+            self.ca_file, cert, key = make_test_certificates(self.workdir)
+            tls_lines = f"cafile {self.ca_file}\ncertfile {cert}\nkeyfile {key}\n"
         conf.write_text(
             f"listener {self.port} {self.host}\n"
+            f"{tls_lines}"
             "allow_anonymous false\n"
             f"password_file {pw_file}\n"
             f"acl_file {self.workdir / 'acl'}\n"
@@ -115,12 +122,31 @@ class Broker:
         self.proc = None
 
 
-def start_broker(workdir: Path, port: int | None = None) -> Broker:
+def make_test_certificates(workdir: Path) -> tuple[Path, Path, Path]:
+    """A throwaway CA and a server certificate for 127.0.0.1/localhost (openssl CLI)."""
+    openssl = shutil.which("openssl")
+    if openssl is None:
+        pytest.skip("openssl not installed: cannot make test certificates")
+    ca_key, ca, key, csr, cert = (workdir / n for n in ("ca.key", "ca.crt", "server.key", "server.csr", "server.crt"))
+    ext = workdir / "san.ext"
+    ext.write_text("subjectAltName=IP:127.0.0.1,DNS:localhost\n")
+    run = lambda *a: subprocess.run([openssl, *a], check=True, capture_output=True)  # noqa: E731
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "2", "-subj", "/CN=gcs-test-ca",
+        "-keyout", str(ca_key), "-out", str(ca))
+    run("req", "-newkey", "rsa:2048", "-nodes", "-subj", "/CN=localhost", "-keyout", str(key), "-out", str(csr))
+    run("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-days", "2",
+        "-extfile", str(ext), "-out", str(cert))
+    for p in (key, cert, ca):
+        p.chmod(0o644)
+    return ca, cert, key
+
+
+def start_broker(workdir: Path, port: int | None = None, *, tls: bool = False) -> Broker:
     """Start a broker (on a free port unless given); retries once if the port got taken."""
     workdir.mkdir(parents=True, exist_ok=True)
     last: Exception | None = None
     for _ in range(3):
-        broker = Broker("127.0.0.1", port or free_port(), workdir)
+        broker = Broker("127.0.0.1", port or free_port(), workdir, tls=tls)
         try:
             broker.start()
             return broker

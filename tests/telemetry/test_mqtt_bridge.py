@@ -228,3 +228,27 @@ def test_bridge_waits_for_a_late_broker_and_reconnects(tmp_path: Path) -> None:
         if late is not None:
             late.stop()
     assert connections == 2 and ev["kind"] == "hold"
+
+
+@pytest.mark.sockets
+def test_tls_with_the_right_ca_only(tmp_path: Path) -> None:
+    from gcs.telemetry.mqtt_bridge import MqttTls
+
+    broker = start_broker(tmp_path / "tls", tls=True)
+    try:
+        assert broker.ca_file is not None
+
+        async def connect(tls: MqttTls) -> int:
+            s = MqttSettings(host=broker.host, port=broker.port, username="gcs", password=password("gcs"),
+                             tls=tls, connect_timeout_s=WAIT_S)
+            async with MqttBridge("v1", s) as bridge:
+                return bridge.connections
+
+        assert asyncio.run(connect(MqttTls(ca_certs=broker.ca_file))) == 1
+        # the system trust store does not know the test CA: refused at start, with the reason
+        with pytest.raises(MqttBridgeError, match="CERTIFICATE_VERIFY_FAILED|certificate verify failed"):
+            asyncio.run(connect(MqttTls()))
+        with pytest.raises(MqttBridgeError, match="cannot load certificates"):
+            asyncio.run(connect(MqttTls(ca_certs=tmp_path / "missing.pem")))
+    finally:
+        broker.stop()
