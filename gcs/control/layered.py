@@ -30,8 +30,9 @@ pydantic model at construction.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from gcs.control.approach import MinJerkReference, approach_duration, fade_alpha, min_jerk_profile
+from gcs.control.approach import MinJerkReference, approach_duration, fade_alpha
 from gcs.control.bias_state import BiasState
 from gcs.control.frames import world_to_body, wrap_angle
 from gcs.control.params import LayeredParams
@@ -39,11 +40,14 @@ from gcs.control.saturation import bound_angle, bound_dt, bound_inputs, bound_po
 from gcs.control.supervisor import TRANSIT, Supervisor
 from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target, Vec3
 
+if TYPE_CHECKING:
+    from gcs.control.bias_map import TargetBiasMap
+
 
 class LayeredController:
     """Layered terminal controller; see the module docstring for the law."""
 
-    def __init__(self, params: LayeredParams, bias_map: "object | None" = None, name: str | None = None) -> None:
+    def __init__(self, params: LayeredParams, bias_map: TargetBiasMap | None = None, name: str | None = None) -> None:
         self.params = params
         self.name = name or ("layered+map" if bias_map is not None else "layered")
         self.bias_map = bias_map  # TargetBiasMap (benchmark-only extension) or None
@@ -82,7 +86,12 @@ class LayeredController:
 
     # ------------------------------------------------------------------ API
     def reset(self, obs: Observation, target: Target) -> None:
-        """New active waypoint: plan the approach from the current pose (eq. 2)."""
+        """New active waypoint: plan the approach from the current pose (eq. 2) and start in T.
+
+        The bias estimate is kept (the wind outlives a waypoint) unless
+        bias_keep_on_reset is off; ``layered+map`` seeds it from the map instead.
+        The last command is kept too, so the rate bound spans the switch.
+        """
         self._target_raw = target.position
         goal = bound_position(target.position)
         self._goal = goal
@@ -119,21 +128,12 @@ class LayeredController:
         dt = bound_dt(dt, self._max_dt)
         tx, ty, tz = goal
 
+        if self._ref is None:  # the pose at reset was unusable (NaN): plan from here
+            self._plan((px, py, pz), goal)
+
         # 1-2. approach reference and fade-out
         self._t += dt
-        ref = self._ref
-        T = ref.duration
-        if self._t >= T:
-            prx, pry, prz = tx, ty, tz
-            vrx = vry = vrz = 0.0
-        else:
-            s, ds, _ = min_jerk_profile(self._t / T)
-            p0 = ref.start
-            dx, dy, dz = tx - p0[0], ty - p0[1], tz - p0[2]
-            prx, pry, prz = p0[0] + dx * s, p0[1] + dy * s, p0[2] + dz * s
-            k = ds / T
-            vrx, vry, vrz = dx * k, dy * k, dz * k
-        self._pr = (prx, pry, prz)
+        (prx, pry, prz), (vrx, vry, vrz) = self._ref.at(self._t)
         etx, ety, etz = tx - px, ty - py, tz - pz
         rho = math.sqrt(etx * etx + ety * ety + etz * etz)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
@@ -149,6 +149,7 @@ class LayeredController:
             self._plan((px, py, pz), goal)
             prx, pry, prz = px, py, pz
             vrx = vry = vrz = 0.0
+        self._pr = (prx, pry, prz)
         wt, wc, ws = sup.w_t, sup.w_c, sup.w_s
         kpt, kpc, kps = self._kp
         kdt, kdc, kds = self._kd

@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from gcs.control import available_controllers, make_controller
@@ -56,3 +57,13 @@ def test_nan_observation_gives_a_hold_and_does_not_poison_the_state(name, target
     cmd = ctrl.step(bad, target, 0.05)
     assert (cmd.vx, cmd.vy, cmd.vz, cmd.yaw_rate) == (0.0, 0.0, 0.0, 0.0)
     assert_within_limits(ctrl, ctrl.step(obs, target, 0.05))
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_nan_pose_at_reset_then_valid_pose_plans_from_there(name):
+    ctrl = make_controller(name)
+    target = Target((1.0, 0.0, 1.0))
+    ctrl.reset(Observation(0.0, (math.nan, 0.0, 1.0), (0.0, 0.0, 0.0), 0.0), target)
+    cmd = ctrl.step(Observation(0.05, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), 0.0), target, 0.05)
+    assert_within_limits(ctrl, cmd)
+    assert cmd.vx >= 0.0
