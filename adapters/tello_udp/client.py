@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import socket
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -154,7 +155,7 @@ class TelloVehicle:
             k: 0 for k in (
                 "commands_sent", "retries", "timeouts", "late_replies", "stray_replies", "rejected_replies",
                 "garbage_replies", "rc_sent", "keepalives", "state_received", "state_malformed",
-                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "socket_errors",
+                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "foreign_datagrams", "socket_errors",
             )
         }
         self.last_state_error: str | None = None
@@ -165,6 +166,7 @@ class TelloVehicle:
         self._attempt: _Attempt | None = None
         self._unanswered = 0  # reply-expecting datagrams sent and not answered yet
         self._late_window_open = False
+        self._peer_ip: str | None = None
         self._answered = asyncio.Event()
         self._last_text: str | None = None
         self._last_send_t = -math.inf
@@ -209,6 +211,11 @@ class TelloVehicle:
             return
         loop = asyncio.get_running_loop()
         cfg = self.config
+        try:
+            infos = await loop.getaddrinfo(cfg.host, cfg.command_port, family=socket.AF_INET, type=socket.SOCK_DGRAM)
+            self._peer_ip = infos[0][4][0]
+        except (OSError, IndexError) as exc:
+            raise VehicleError(f"Tello {self.name}: cannot resolve drone host {cfg.host!r}: {exc}") from None
         self._cmd_transport, _ = await loop.create_datagram_endpoint(
             lambda: _CommandEndpoint(self), local_addr=(cfg.local_host, cfg.local_port)
         )
@@ -293,6 +300,9 @@ class TelloVehicle:
 
     # ----------------------------------------------------- reply matching
     def _on_reply(self, data: bytes, addr: tuple[str, int]) -> None:
+        if addr[1] != self.config.command_port or (self._peer_ip is not None and addr[0] != self._peer_ip):
+            self.counters["foreign_datagrams"] += 1  # not from the drone's command port: never a reply
+            return
         self._last_heard_t = self.now()
         if self._unanswered > 0:
             self._unanswered -= 1

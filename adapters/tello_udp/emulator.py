@@ -154,6 +154,7 @@ class TelloEmulator:
         self._battery = self.config.battery_start_pct
         self._motor_time_s = 0.0
         self._delay_once: dict[str, float] = {}
+        self.last_rc: tuple[int, ...] | None = None  # sticks of the last rc acted on
 
     # ------------------------------------------------------------ lifecycle
     @property
@@ -265,6 +266,7 @@ class TelloEmulator:
             if any(abs(s) > P.STICK_LIMIT for s in cmd.args):
                 self.counters["rc_ignored"] += 1
                 return
+            self.last_rc = cmd.args
             self._rc_cmd = P.sticks_to_velocity(*cmd.args, self.config.true_stick_per_mps, self.config.true_yaw_stick_per_radps)
             self._rc_time = self.now()
             return

@@ -77,11 +77,13 @@ def test_moves_turns_rc_and_land_change_the_world():
             assert p1[0] - p0[0] == pytest.approx(0.40, abs=0.08) and abs(p1[1] - p0[1]) < 0.05
             await cl.move("up", 30)
             assert world.truth().position[2] - p1[2] == pytest.approx(0.30, abs=0.08)
-            await cl.rotate("cw", 90)  # clockwise from above: our CCW+ yaw goes to -90 deg
-            assert world.truth().yaw == pytest.approx(-math.pi / 2, abs=math.radians(4))
+            yaw0 = world.truth().yaw
+            await cl.rotate("cw", 90)  # clockwise from above: our CCW+ yaw goes down by 90 deg
+            yaw1 = world.truth().yaw
+            assert yaw1 - yaw0 == pytest.approx(-math.pi / 2, abs=math.radians(4))
             await cl.rotate("ccw", 45)
-            assert world.truth().yaw == pytest.approx(-math.pi / 4, abs=math.radians(4))
-            # rc: body forward at yaw -45 deg moves the drone toward +x and -y in the world
+            assert world.truth().yaw - yaw1 == pytest.approx(math.pi / 4, abs=math.radians(4))
+            # rc: body forward at yaw about -45 deg moves the drone toward +x and -y in the world
             p2 = world.truth().position
             for _ in range(30):
                 cl.send_velocity(BodyVelocityCommand(0.5, 0.0, 0.0, 0.0))
@@ -96,6 +98,37 @@ def test_moves_turns_rc_and_land_change_the_world():
                 "command", "takeoff", "forward 40", "up 30", "cw 90", "ccw 45", "land"]
             with pytest.raises(VehicleError, match="Motor stop"):
                 await cl.move("forward", 30)
+            assert emu.battery_pct < 87.0  # it drained in flight
+    run(main())
+
+
+def test_rc_stream_is_latest_value_wins_and_decays_to_zero_when_the_loop_stops():
+    async def main():
+        async with rig(client={"velocity_hold_s": 0.3}) as (emu, cl):
+            await cl.takeoff()
+            for v in (BodyVelocityCommand(0.5, 0.0, 0.0, 0.0), BodyVelocityCommand(0.0, 0.2, 0.0, 0.0),
+                      BodyVelocityCommand(0.1, -0.3, 0.25, 0.5)):
+                cl.send_velocity(v)  # three values between two rc ticks: only the last goes out
+            await wait_for(lambda: emu.last_rc is not None, what="first rc")
+            assert emu.last_rc == (30, 10, 25, -29)
+            # nobody refreshes the command: after velocity_hold_s the stream sends zero sticks
+            await wait_for(lambda: emu.last_rc == (0, 0, 0, 0), what="rc decays to zero")
+            assert emu.world.state is FlightState.FLYING
+    run(main())
+
+
+def test_keepalive_when_the_rc_stream_is_off_and_foreign_datagrams_are_ignored():
+    async def main():
+        async with rig(client={"keepalive_s": 0.4}) as (emu, cl):
+            await wait_for(lambda: cl.counters["keepalives"] >= 2, what="two keep-alives")
+            assert sum(1 for _, cmd, _ in emu.replies if cmd == "battery?") >= 2
+            s = raw_socket()
+            try:
+                s.sendto(b"ok", ("127.0.0.1", cl.local_port))  # from some other port: not the drone
+            finally:
+                s.close()
+            await wait_for(lambda: cl.counters["foreign_datagrams"] == 1, what="foreign datagram counted")
+            assert cl.counters["stray_replies"] == 0
     run(main())
 
 
