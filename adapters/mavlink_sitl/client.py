@@ -8,9 +8,10 @@ same MAVSDK System: position and velocity from LOCAL_POSITION_NED (MAVSDK's
 is converted to our frames in ``frames`` only.
 
 Offboard: a zero setpoint is streamed before ``Offboard.start()`` (PX4 rejects
-the switch otherwise); then a sender task pushes the latest command at
-``setpoint_rate_hz`` with ``set_velocity_body``. ``send_velocity`` only stores
-the command (latest value wins) and never blocks. A command older than
+the switch otherwise); then a sender task pushes the latest command with
+``set_velocity_body`` as soon as it changes (at most twice per period) and at
+least at ``setpoint_rate_hz``. ``send_velocity`` only stores the command
+(latest value wins), wakes the sender and never blocks. A command older than
 ``command_timeout_s`` is replaced by zero: MAVSDK keeps re-sending its last
 setpoint at 20 Hz by itself, so a stalled control loop must not leave the
 vehicle flying at its last velocity.
@@ -169,6 +170,7 @@ class MavsdkVehicle:
         self._tasks: list[asyncio.Task[Any]] = []
         self._sender: asyncio.Task[None] | None = None
         self._position_seen = asyncio.Event()
+        self._wake = asyncio.Event()
         self._last_heard: float | None = None
         self._link_ok = False
         self._loss_snapshot: dict[str, Any] | None = None
@@ -312,6 +314,7 @@ class MavsdkVehicle:
         if clamped:
             self.counters["clamped"] += 1
         self._slot = (safe, self.clock.now())
+        self._wake.set()  # the sender forwards it now instead of at its next tick
 
     async def hold(self) -> None:
         self._slot = (BodyVelocityCommand.zero(), self.clock.now())
@@ -366,10 +369,21 @@ class MavsdkVehicle:
                 pass
 
     async def _stream_setpoints(self) -> None:
+        """Send the latest command when it changes (at most every half period) and at least every period."""
         loop = asyncio.get_running_loop()
         period = 1.0 / self.config.setpoint_rate_hz
-        next_t = loop.time()
+        min_gap = 0.5 * period
+        wake = self._wake
+        last_sent = -math.inf
         while True:
+            try:
+                await asyncio.wait_for(wake.wait(), max(0.0, last_sent + period - loop.time()))
+            except asyncio.TimeoutError:
+                pass
+            wake.clear()
+            gap = last_sent + min_gap - loop.time()
+            if gap > 0:  # a burst of new commands: latest value wins, rate stays bounded
+                await asyncio.sleep(gap)
             cmd = BodyVelocityCommand.zero()
             slot = self._slot
             if slot is not None:
@@ -377,12 +391,8 @@ class MavsdkVehicle:
                     cmd = slot[0]
                 else:
                     self.counters["stale_commands"] += 1
+            last_sent = loop.time()
             await self._push_setpoint(cmd)
-            next_t += period
-            delay = next_t - loop.time()
-            if delay < -period:
-                next_t = loop.time()  # fell far behind: restart the schedule instead of bursting
-            await asyncio.sleep(max(0.0, delay))
 
     async def _push_setpoint(self, cmd: BodyVelocityCommand) -> None:
         from mavsdk.asyncio.plugins.offboard import OffboardError, VelocityBodyYawspeed
