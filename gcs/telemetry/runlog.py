@@ -25,6 +25,7 @@ import shutil
 import subprocess
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from datetime import datetime, timezone
 from pathlib import Path
@@ -290,31 +291,67 @@ def _as_float(v: Any) -> float:
     return float(v)
 
 
-def tick_columns(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-    """Flatten tick dicts into one numpy array per column (vectors split, None → NaN)."""
-    out: dict[str, np.ndarray] = {}
+def _flatten_tick(row: dict[str, Any]) -> list[Any]:
+    """One tick dict as a flat list of column values (column_names() order); raises ValueError naming the field."""
+    vals: list[Any] = []
     for name in TICK_FIELD_NAMES:
-        if name in VECTOR_FIELDS:
-            suffixes = VECTOR_FIELDS[name]
-            arr = np.full((len(rows), len(suffixes)), np.nan)
-            for i, r in enumerate(rows):
-                v = r.get(name)
-                if v is not None:
-                    arr[i, :] = [_as_float(c) for c in v]
-            for j, s in enumerate(suffixes):
-                out[f"{name}_{s}"] = arr[:, j].copy()
-        elif name in STRING_FIELDS:
-            out[name] = np.array([str(r.get(name, "")) for r in rows], dtype=object)
+        v = row.get(name)
+        try:
+            if name in VECTOR_FIELDS:
+                n = len(VECTOR_FIELDS[name])
+                if v is None:
+                    vals.extend([math.nan] * n)
+                else:
+                    if isinstance(v, (str, bytes)) or len(v) != n:
+                        raise ValueError(f"expected {n} numbers")
+                    vals.extend(_as_float(c) for c in v)
+            elif name in STRING_FIELDS:
+                vals.append("" if v is None else str(v))
+            elif name in INT_FIELDS:
+                vals.append(-1 if v is None else int(v))
+            elif name in BOOL_FIELDS:
+                vals.append(bool(v))
+            else:
+                vals.append(_as_float(v))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"field {name!r} = {v!r}: {exc}") from None
+    return vals
+
+
+def tick_columns(
+    rows: list[dict[str, Any]],
+    warnings: list[str] | None = None,
+    where: Callable[[int], str] | None = None,
+) -> dict[str, np.ndarray]:
+    """Flatten tick dicts into one numpy array per column (vectors split, None → NaN).
+
+    A row with a field of the wrong shape or type is skipped with a warning
+    (``where(i)`` names it, e.g. file:line)."""
+    names = column_names()
+    flat: list[list[Any]] = []
+    for i, r in enumerate(rows):
+        try:
+            flat.append(_flatten_tick(r))
+        except ValueError as exc:
+            if warnings is not None:
+                warnings.append(f"{where(i) if where else f'tick {i}'}: bad tick skipped: {exc}")
+    cols = list(zip(*flat)) if flat else [() for _ in names]
+    out: dict[str, np.ndarray] = {}
+    for name, col in zip(names, cols):
+        if name in STRING_FIELDS:
+            out[name] = np.array(col, dtype=object)
         elif name in INT_FIELDS:
-            out[name] = np.array([int(r.get(name, -1)) for r in rows], dtype=np.int64)
+            out[name] = np.array(col, dtype=np.int64)
         elif name in BOOL_FIELDS:
-            out[name] = np.array([bool(r.get(name, False)) for r in rows], dtype=bool)
+            out[name] = np.array(col, dtype=bool)
         else:
-            out[name] = np.array([_as_float(r.get(name)) for r in rows], dtype=np.float64)
+            out[name] = np.array(col, dtype=np.float64)
     return out
 
 
-def read_jsonl(path: Path, warnings: list[str] | None = None) -> list[dict[str, Any]]:
+def read_jsonl(
+    path: Path, warnings: list[str] | None = None, line_numbers: list[int] | None = None
+) -> list[dict[str, Any]]:
     """Read one JSON object per line; a torn last line is dropped with a warning,
     a bad line elsewhere is skipped with a warning naming file and line."""
     rows: list[dict[str, Any]] = []
@@ -341,6 +378,8 @@ def read_jsonl(path: Path, warnings: list[str] | None = None) -> list[dict[str, 
                 warn.append(f"{path}:{i}: unreadable line skipped: {exc}")
             continue
         rows.append(obj)
+        if line_numbers is not None:
+            line_numbers.append(i)
     return rows
 
 
@@ -350,7 +389,7 @@ def write_ticks_parquet(run_dir: Path) -> Path:
     import pyarrow.parquet as pq
 
     run_dir = Path(run_dir)
-    cols = tick_columns(read_jsonl(run_dir / TICKS_JSONL))
+    cols = _ticks_from_jsonl(run_dir / TICKS_JSONL, [])
     arrays = {}
     for k, v in cols.items():
         arrays[k] = pa.array(v.tolist(), type=pa.string()) if v.dtype == object else pa.array(v)
@@ -360,6 +399,24 @@ def write_ticks_parquet(run_dir: Path) -> Path:
     pq.write_table(table, tmp)
     os.replace(tmp, dest)
     return dest
+
+
+def _ticks_from_jsonl(path: Path, warnings: list[str]) -> dict[str, np.ndarray]:
+    lines: list[int] = []
+    rows = read_jsonl(path, warnings, lines)
+    return tick_columns(rows, warnings, lambda i: f"{path}:{lines[i]}")
+
+
+def _sane_events(events: list[dict[str, Any]], path: Path, warnings: list[str]) -> list[dict[str, Any]]:
+    """Keep events shaped like Event.as_dict(): numeric t, string kind, dict data."""
+    out = []
+    for i, e in enumerate(events):
+        t, kind, data = e.get("t"), e.get("kind"), e.get("data", {})
+        if not isinstance(kind, str) or not isinstance(data, dict) or not isinstance(t, (int, float)):
+            warnings.append(f"{path}: event {i} ignored (needs numeric t, string kind, object data): {e!r:.120}")
+            continue
+        out.append(e)
+    return out
 
 
 def _read_parquet(path: Path) -> dict[str, np.ndarray]:
@@ -548,7 +605,11 @@ def build_traces(run: RunData, *, include_incomplete: bool = False) -> dict[tupl
                 continue
             if not rec.complete and not include_incomplete:
                 continue
-            target = _target_of(rec.start, run)
+            try:
+                target = _target_of(rec.start, run)
+            except RunLogError as exc:
+                run.warnings.append(f"{exc}; segment left out")
+                continue
             t_end = rec.t_end if rec.t_end is not None else float(tt[in_seg][-1])
             local[in_seg] = len(infos)
             infos.append(
@@ -619,5 +680,6 @@ def read_run(run_dir: str | Path) -> RunData:
     if ticks is None:
         if not (run_dir / TICKS_JSONL).is_file():
             raise RunLogError(f"{run_dir}: neither {TICKS_PARQUET} nor {TICKS_JSONL} present")
-        ticks = tick_columns(read_jsonl(run_dir / TICKS_JSONL, warnings))
+        ticks = _ticks_from_jsonl(run_dir / TICKS_JSONL, warnings)
+    events = _sane_events(events, run_dir / EVENTS_JSONL, warnings)
     return RunData(run_dir=run_dir, meta=meta, events=events, ticks=ticks, source=source, warnings=warnings)

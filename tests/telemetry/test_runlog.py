@@ -220,3 +220,30 @@ def test_sigkill_mid_run_leaves_readable_log(tmp_path: Path) -> None:
     assert run.n_ticks >= 80
     (tr,) = run.traces().values()
     assert len(tr.segments) == 1 and tr.segments[0].complete
+
+
+def test_wrongly_typed_ticks_and_events_are_skipped_with_a_warning(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    stream = list(synthetic_flight("r1", SyntheticMission(segment_s=1.0, waypoints=((1.0, 0.0, 1.0), (0.0, 1.0, 1.0))), seed=2))
+    _write_run(run_dir, stream, lossless=True)
+    (run_dir / TICKS_PARQUET).unlink()
+    lines = (run_dir / TICKS_JSONL).read_text().splitlines(keepends=True)
+    bad = json.loads(lines[2])
+    bad["position"] = "here"
+    lines[2] = json.dumps(bad) + "\n"
+    (run_dir / TICKS_JSONL).write_text("".join(lines))
+    events = (run_dir / "events.jsonl").read_text().splitlines(keepends=True)
+    starts = [i for i, line in enumerate(events) if '"segment_start"' in line]
+    ev = json.loads(events[starts[1]])
+    ev["data"]["target"] = [1.0, "x"]
+    events[starts[1]] = json.dumps(ev) + "\n"
+    events.insert(1, json.dumps({"t": 0.0, "run_id": "r1", "kind": "takeoff", "data": [1, 2]}) + "\n")
+    (run_dir / "events.jsonl").write_text("".join(events))
+
+    run = read_run(run_dir)
+    assert run.n_ticks == 39
+    assert any("ticks.jsonl:3: bad tick skipped: field 'position'" in w for w in run.warnings)
+    assert any("event 1 ignored" in w for w in run.warnings)
+    (tr,) = run.traces().values()
+    assert len(tr.segments) == 1
+    assert any("has bad target [1.0, 'x']; segment left out" in w for w in run.warnings)
