@@ -239,17 +239,18 @@ def evaluate(recorder: TraceRecorder, mission: Mission) -> dict[str, Any]:
     out_tables = []
     if mission.kind == "stage_a":
         sw = [r for i, r in per_trial if i["label"] == "SW"] or [r for _, r in per_trial]
-        out_tables.append(tables.stage_a_table(sw))
+        out_tables.append(tables.stage_a_table(sw, protocol))
         mw = [r for i, r in per_trial if i["label"] == "MW"]
         if mw:
-            t = tables.stage_a_table(mw)
+            t = tables.stage_a_table(mw, protocol)
             t.title = t.title + " — multi-waypoint consistency checks"
             out_tables.append(t)
     elif mission.kind == "stage_b":
-        out_tables.append(tables.stage_b_table([r for _, r in per_trial]))
+        out_tables.append(tables.stage_b_table([r for _, r in per_trial], protocol))
     elif mission.kind == "phase2":
-        out_tables.append(tables.phase2_table([r for _, r in per_trial]))
-    return {"results": [r for _, r in per_trial], "tables": out_tables, "info": [i for i, _ in per_trial]}
+        out_tables.append(tables.phase2_table([r for _, r in per_trial], protocol))
+    return {"results": [r for _, r in per_trial], "tables": out_tables, "info": [i for i, _ in per_trial],
+            "protocol": protocol}
 
 
 def write_results(run_dir: Path, summary: dict[str, Any], result: MissionResult) -> None:

@@ -98,7 +98,7 @@ def phase2(
     except ConfigError as exc:
         _fail(str(exc))
 
-    all_results, run_dirs = [], []
+    all_results, run_dirs, protocol = [], [], None
     for m in campaigns:
         err.print(f"[bold]Phase II[/]: {m.scenario}: {', '.join(ctrls)} × {trials} trials via {vehicle}")
         opts = FlightOptions(runs_dir=runs_dir, seed=seed, quiet=quiet)
@@ -116,9 +116,10 @@ def phase2(
         write_results(run_dir, summary, result)
         run_dirs.append(run_dir)
         all_results += summary["results"]
+        protocol = summary.get("protocol")
         if result.status != "completed":
             err.print(f"[yellow]{m.scenario}: {result.status}: {result.reason}[/]")
-    table = tables.phase2_table(all_results)
+    table = tables.phase2_table(all_results, protocol)
     out.print(table.to_rich())
     out.print("runs: " + " ".join(str(d) for d in run_dirs), highlight=False)
     if out_dir is not None:

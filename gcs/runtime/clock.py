@@ -16,15 +16,27 @@ class Clock(Protocol):
 
 
 class WallClock:
-    """asyncio's monotonic loop clock."""
+    """asyncio's monotonic loop clock.
+
+    ``sleep_until`` sleeps to ``spin_s`` before the deadline, then yields to the
+    event loop (``sleep(0)``, so sockets keep being served) until it is reached:
+    epoll's millisecond timeouts alone wake a tick up to ~1 ms late. The spin
+    costs spin_s of CPU per tick (2 % of a core at 20 Hz with the default).
+    """
+
+    def __init__(self, spin_s: float = 0.001) -> None:
+        self.spin_s = spin_s
 
     def now(self) -> float:
         return asyncio.get_running_loop().time()
 
     async def sleep_until(self, t: float) -> None:
-        delay = t - self.now()
-        if delay > 0:
-            await asyncio.sleep(delay)
+        loop = asyncio.get_running_loop()
+        delay = t - loop.time()
+        if delay > self.spin_s:
+            await asyncio.sleep(delay - self.spin_s)
+        while loop.time() < t:
+            await asyncio.sleep(0)
 
     async def sleep(self, dt: float) -> None:
         await asyncio.sleep(max(0.0, dt))
