@@ -89,3 +89,18 @@ def test_layered_beats_both_baselines_late_stage_under_stochastic_wind():
     calm = late_mean(run_trial(make_controller("layered"), plant, "none", targets, seed=0, segment_s=15.0,
                                record_extras=False))
     assert calm <= 0.005
+
+
+def test_px4_capture_is_entered_promptly_with_a_stale_bias_and_a_crosswind():
+    """Phase-II regression: a bias learned under another wind plus a 2 m/s crosswind carried the
+    vehicle past the target outside r_in = 0.3 m, where T's low gain crept back for ~3 s."""
+    plant = load_plant_preset("px4")
+    ctrl = make_controller("layered", vehicle="px4")
+    ctrl.bias.set((-0.36, -0.3, 0.0))
+    trace = run_trial(ctrl, plant, Scenario("crosswind", 0, steady=(0.0, 2.0, 0.0)), [Target((4.0, 0.0, 2.0))],
+                      seed=0, segment_s=12.0, start_position=(0.0, 0.0, 2.0))
+    t = trace.t - trace.t[0]
+    first_capture = t[np.argmax(trace.extras["mode"] != "T")]
+    assert first_capture < 5.0  # the min-jerk leg itself takes ~5 s; r_in = 0.3 m gave ~6.6 s
+    e_p, speed, _ = final_errors(trace, 0)
+    assert e_p < 0.02 and speed < 0.1
