@@ -20,6 +20,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from gcs.config import ConfigError
 
@@ -41,7 +42,7 @@ out = Console()
 
 def fail(message: str, code: int = 2) -> None:
     """One line, no traceback."""
-    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    err.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
 
 
@@ -95,8 +96,8 @@ def _run_flight(setup_builder, *, rerun: str, mqtt: Optional[str], seed: int, ru
     for table in summary["tables"]:
         out.print(table.to_rich())
     colour = "green" if result.status == "completed" else "yellow"
-    out.print(f"[{colour}]{result.status}[/]: {result.reason}; {result.reached}/{len(result.segments)} segments "
-              f"reached; landed={result.landed}; log: {run_dir}", highlight=False)
+    out.print(f"[{colour}]{result.status}[/]: " + escape(f"{result.reason}; {result.reached}/{len(result.segments)} "
+              f"segments reached; landed={result.landed}; log: {run_dir}"), highlight=False)
     if result.status != "completed":
         raise typer.Exit(1)
 
@@ -176,12 +177,27 @@ _register(emulate_app, "px4", "gcs.commands.emulate_px4", "emulate_px4")
 _register(eval_app, "phase2", "gcs.commands.phase2", "phase2")
 
 
-def main() -> None:  # pragma: no cover - console entry
+def main(argv: list[str] | None = None) -> None:
+    """Console entry: every usage or config error is one line on stderr and exit code 2."""
+    # typer ships its own copy of click; find its UsageError through the public BadParameter
+    usage_error = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
     try:
-        app()
-    except ConfigError as exc:
-        err.print(f"[bold red]error:[/] {exc}", highlight=False)
+        rc = app(args=argv, standalone_mode=False)
+    except usage_error as exc:  # bad option/argument (BadParameter, NoSuchOption, missing, ...)
+        message = exc.format_message()
+        if message:  # (empty when the help text was shown instead, e.g. a bare `gcs`)
+            where = f"gcs {exc.ctx.info_name}: " if exc.ctx is not None and exc.ctx.info_name != "gcs" else "gcs: "
+            err.print(f"[bold red]error:[/] {escape(where + message)}", highlight=False, soft_wrap=True)
         sys.exit(2)
+    except (typer.Abort, KeyboardInterrupt):
+        err.print("[yellow]aborted[/]")
+        sys.exit(130)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except ConfigError as exc:
+        err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    sys.exit(rc if isinstance(rc, int) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -217,10 +217,10 @@ async def _display(live: LiveStatus, setup: FlightSetup, console: Console) -> No
         await asyncio.sleep(0.5)
         text = f"[{live.done}/{total} segments, {live.reached} reached] {live.line()}"
         if console.is_terminal:
-            console.print(text, end="\r", highlight=False, soft_wrap=True)
+            console.print(text, end="\r", markup=False, highlight=False, soft_wrap=True)
         elif live.done != shown:
             shown = live.done
-            console.print(text, highlight=False)
+            console.print(text, markup=False, highlight=False)
 
 
 def evaluate(recorder: TraceRecorder, mission: Mission) -> dict[str, Any]:
