@@ -39,6 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gcs.adapters.mavlink_sitl import frames
 from gcs.runtime.clock import Clock, WallClock
 from gcs.runtime.interfaces import PoseCallback, PoseSample, VehicleError, VehicleStatus
+from gcs.telemetry.base import Event
 from gcs.types import BodyVelocityCommand
 
 log = logging.getLogger("gcs.adapters.mavlink")
@@ -69,9 +70,15 @@ class MavsdkVehicleConfig(BaseModel):
 
 @dataclass(frozen=True, slots=True)
 class VehicleEvent:
+    """Something the adapter did or saw the vehicle do (link loss, mode change, failsafe landing, ...)."""
+
     t: float  # runtime clock
     kind: str
     data: dict[str, Any] = field(default_factory=dict)
+
+    def to_event(self, run_id: str, t0: float = 0.0) -> Event:
+        """As a run-log ``Event`` (kind prefixed ``mavlink.``; ``t0`` = the run's start on the same clock)."""
+        return Event(self.t - t0, run_id, f"mavlink.{self.kind}", dict(self.data))
 
 
 def clamp_command(cmd: BodyVelocityCommand, cfg: MavsdkVehicleConfig) -> tuple[BodyVelocityCommand, bool]:

@@ -159,8 +159,23 @@ def test_link_loss_stops_offboard_vehicle_fails_safe_and_gcs_lands_on_regain():
     async def main():
         port = free_udp_port()
         emu_cfg = Px4EmulatorConfig(gcs_port=port, seed=5, offboard_loss_action=FailsafeAction.HOLD)
-        async with Px4Emulator(emu_cfg) as emu, MavsdkVehicle(vehicle_config(port, link_timeout_s=1.0)) as v:
+        vcfg = vehicle_config(port, link_timeout_s=1.0, max_xy_mps=0.3, max_yaw_rate_radps=0.2, command_timeout_s=0.3)
+        async with Px4Emulator(emu_cfg) as emu, MavsdkVehicle(vcfg) as v:
             await v.takeoff()
+            # one over-limit command, then silence: the wire carries it clamped, then zeros (stale command)
+            t0 = emu.now()
+            v.send_velocity(BodyVelocityCommand(3.0, 0.0, 0.0, 3.0))
+
+            def nonzero_then_zero() -> bool:
+                cs = [c for t, c in emu.setpoint_history if t >= t0]
+                first = next((i for i, c in enumerate(cs) if c.vx != 0.0), None)
+                return first is not None and any(c == BodyVelocityCommand(0.0, 0.0, 0.0, 0.0) for c in cs[first:])
+
+            await until(nonzero_then_zero, 10.0, "a clamped command followed by a zero one")
+            moving = [c for t, c in emu.setpoint_history if t >= t0 and c.vx != 0.0]
+            assert all(c.vx == pytest.approx(0.3, abs=1e-6) and c.yaw_rate == pytest.approx(0.2, abs=1e-6) for c in moving)
+            assert v.counters["clamped"] == 1 and v.counters["stale_commands"] >= 1
+
             emu.set_link_up(False)
             await until(lambda: any(e.kind == "link_lost" for e in v.events), 10.0, "the GCS to notice")
             await until(lambda: emu.events_of("failsafe_offboard_loss"), 10.0, "the vehicle failsafe")
@@ -179,3 +194,10 @@ def test_link_loss_stops_offboard_vehicle_fails_safe_and_gcs_lands_on_regain():
             kinds = [e.kind for e in emu.events]
             assert kinds.index("link_forced_down") < kinds.index("failsafe_offboard_loss") < kinds.index("link_forced_up")
     asyncio.run(main())
+
+
+def test_vehicle_events_become_run_log_events():
+    from gcs.adapters.mavlink_sitl.client import VehicleEvent
+
+    ev = VehicleEvent(12.5, "link_lost", {"mode": "OFFBOARD"}).to_event("run-1", t0=10.0)
+    assert (ev.t, ev.run_id, ev.kind, ev.data) == (2.5, "run-1", "mavlink.link_lost", {"mode": "OFFBOARD"})
