@@ -25,7 +25,7 @@ from gcs.runtime.clock import Clock, VirtualClock
 from gcs.runtime.interfaces import PoseSource, Vehicle
 from gcs.runtime.operator import OperatorChannel
 from gcs.runtime.recorder import TraceRecorder
-from gcs.telemetry.base import Event, TelemetrySink, TickRecord
+from gcs.telemetry.base import Event, SinkBase, TelemetrySink, TickRecord
 from gcs.types import Vec3
 
 
@@ -57,7 +57,7 @@ class FlightOptions:
     quiet: bool = False
 
 
-class LiveStatus:
+class LiveStatus(SinkBase):
     """Keeps the newest tick and the mission progress for the terminal display."""
 
     name = "console"
@@ -67,16 +67,6 @@ class LiveStatus:
         self.done = 0
         self.reached = 0
         self.last_event = ""
-
-    async def __aenter__(self) -> "LiveStatus":
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        pass
-
-    @property
-    def dropped(self) -> int:
-        return 0
 
     def on_tick(self, rec: TickRecord) -> None:
         self.tick = rec

@@ -12,12 +12,13 @@ from rich.console import Console
 from rich.markup import escape
 
 from gcs.config import ConfigError, validate_model
+from gcs.telemetry.base import SinkBase
 
 err = Console(stderr=True)
 out = Console()
 
 
-class TrialWind:
+class TrialWind(SinkBase):
     """Restarts the emulated wind at every scored segment start, seeded per trial.
 
     Each Phase-II trial then meets its scenario (e.g. the lateral step of
@@ -26,37 +27,27 @@ class TrialWind:
     """
 
     name = "trial-wind"
-    dropped = 0
 
     def __init__(self, world, scenario: str, seed: int) -> None:
         self.world, self.scenario, self.seed = world, scenario, seed
-
-    async def __aenter__(self):
-        return self
-
-    async def __aexit__(self, *exc):
-        pass
-
-    def on_tick(self, rec) -> None:
-        pass
 
     def on_event(self, ev) -> None:
         if ev.kind == "segment_start":
             self.world.restart_disturbance(self.scenario, seed=self.seed * 1000 + int(ev.data["trial"]))
 
 
-def _campaign_mission(base, scenario: str, controllers: list[str], trials: int):
+def _campaign_mission(base, scenario: str, controller: str, trials: int):
+    """One flight: ``trials`` repetitions of the file's waypoint block with one controller.
+
+    Each (scenario, controller) pair is its own flight, as on a real vehicle
+    where the battery is changed between series.
+    """
     data = base.model_dump()
     data["scenario"] = scenario
-    proto = next(b for b in data["blocks"])
-    blocks = [b for b in data["blocks"] if b["controller"] in controllers]
-    have = {b["controller"] for b in blocks}
-    for c in controllers:  # a controller the file doesn't list flies the file's first block
-        if c not in have:
-            blocks.append({**proto, "controller": c, "preset": None})
-    for b in blocks:
-        b["repeats"] = trials
-    data["blocks"] = sorted(blocks, key=lambda b: controllers.index(b["controller"]))
+    block = next((b for b in data["blocks"] if b["controller"] == controller), None)
+    if block is None:  # a controller the file doesn't list flies the file's first block
+        block = {**data["blocks"][0], "controller": controller, "preset": None}
+    data["blocks"] = [{**block, "repeats": trials}]
     m = validate_model(type(base), data, f"{base.source} (phase2 campaign)")
     m.source = base.source
     return m
@@ -95,13 +86,13 @@ def phase2(
         base = load_mission(mission)
         if base.kind != "phase2":
             _fail(f"{base.source}: mission.kind = {base.kind!r}: phase2 needs a mission of kind 'phase2'")
-        campaigns = [_campaign_mission(base, s, ctrls, trials) for s in scen]
+        campaigns = [_campaign_mission(base, s, c, trials) for s in scen for c in ctrls]
     except ConfigError as exc:
         _fail(str(exc))
 
     all_results, run_dirs, protocol = [], [], None
     for m in campaigns:
-        err.print(f"[bold]Phase II[/]: {m.scenario}: {', '.join(ctrls)} × {trials} trials via {vehicle}")
+        err.print(f"[bold]Phase II[/]: {m.scenario}: {m.blocks[0].controller} × {trials} trials via {vehicle}")
         opts = FlightOptions(runs_dir=runs_dir, seed=seed, quiet=quiet)
 
         async def main(m=m):

@@ -5,8 +5,8 @@ Examples::
     gcs watch runs/<run-dir>                 # the run's recording.rrd
     gcs watch runs/<run-dir>/recording.rrd
 
-The viewer is the ``rerun`` executable shipped with rerun-sdk; it needs a
-graphical display. Without one, copy the .rrd to a machine that has one and
+The viewer is the ``rerun`` executable shipped with rerun-sdk, started with
+its server bound to 127.0.0.1; it needs a graphical display. Without one, copy the .rrd to a machine that has one and
 run ``rerun recording.rrd`` there.
 """
 
@@ -78,6 +78,9 @@ def watch(
                 f"no graphical display (DISPLAY/WAYLAND_DISPLAY unset) to show {rrd}; "
                 f"copy it to a machine with a display and run `rerun {rrd.name}` there"
             )
+        if viewer is None:
+            # the viewer also hosts a gRPC server (default: every interface); keep it on this machine
+            cmd += ["--bind", "127.0.0.1"]
         proc = subprocess.Popen([*cmd, str(rrd)], start_new_session=True)
     except WatchError as exc:
         err.print(f"gcs watch: error: {exc}", markup=False, highlight=False, soft_wrap=True)

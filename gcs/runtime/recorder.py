@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gcs.eval.trace import SegmentInfo, Trace
-from gcs.telemetry.base import Event, TickRecord
+from gcs.telemetry.base import Event, SinkBase, TickRecord
 from gcs.types import Target
 
 
@@ -33,7 +33,7 @@ class _TrialBuf:
     mission_time_s: float | None = None
 
 
-class TraceRecorder:
+class TraceRecorder(SinkBase):
     name = "recorder"
 
     def __init__(self, scenario: str = "", seed: int | None = None) -> None:
@@ -41,16 +41,6 @@ class TraceRecorder:
         self.seed = seed
         self._trials: dict[int, _TrialBuf] = {}
         self._current: int | None = None
-
-    async def __aenter__(self) -> "TraceRecorder":
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        pass
-
-    @property
-    def dropped(self) -> int:
-        return 0
 
     def on_event(self, ev: Event) -> None:
         d = ev.data

@@ -75,3 +75,28 @@ class TelemetrySink(Protocol):
 
     @property
     def dropped(self) -> int: ...
+
+
+class SinkBase:
+    """No-op defaults for in-process sinks that keep no queue (recorders, hooks, status lines).
+
+    Sinks with their own I/O (run log, rerun, MQTT) implement the protocol in full.
+    """
+
+    name = "sink"
+
+    async def __aenter__(self):
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        return None
+
+    def on_tick(self, rec: TickRecord) -> None:
+        return None
+
+    def on_event(self, ev: Event) -> None:
+        return None
+
+    @property
+    def dropped(self) -> int:
+        return 0

@@ -10,6 +10,7 @@ from gcs.commands.flight import FlightOptions, execute
 from gcs.commands.urls import build_dry_run_setup
 from gcs.config import validate_model
 from gcs.mission.model import Mission
+from gcs.telemetry.base import SinkBase
 from gcs.telemetry.runlog import read_run
 from gcs.types import BodyVelocityCommand
 
@@ -27,23 +28,13 @@ MISSION = {
 }
 
 
-class Watch:
+class Watch(SinkBase):
     """A sink that runs a callback on events (test hook)."""
 
     name = "watch"
-    dropped = 0
 
     def __init__(self, on_event):
         self._on_event = on_event
-
-    async def __aenter__(self):
-        return self
-
-    async def __aexit__(self, *exc):
-        pass
-
-    def on_tick(self, rec):
-        pass
 
     def on_event(self, ev):
         self._on_event(ev)

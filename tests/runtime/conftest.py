@@ -10,20 +10,14 @@ from gcs.runtime.operator import OperatorChannel
 from gcs.runtime.recorder import TraceRecorder
 from gcs.runtime.sim_vehicle import SimVehicle
 from gcs.sim import World, load_plant_preset
+from gcs.telemetry.base import SinkBase
 
 
-class EventLog:
+class EventLog(SinkBase):
     name = "events"
-    dropped = 0
 
     def __init__(self):
         self.events, self.ticks = [], []
-
-    async def __aenter__(self):
-        return self
-
-    async def __aexit__(self, *exc):
-        pass
 
     def on_tick(self, rec):
         self.ticks.append(rec)

@@ -14,6 +14,7 @@ from gcs.commands.flight import FlightOptions, execute
 from gcs.commands.urls import build_dry_run_setup
 from gcs.config import validate_model
 from gcs.mission.model import Mission
+from gcs.telemetry.base import SinkBase
 from gcs.telemetry.mqtt_bridge import MqttSettings
 from mqtt_broker import password
 
@@ -27,21 +28,11 @@ MISSION = {
 }
 
 
-class OnSegmentStart:
+class OnSegmentStart(SinkBase):
     name = "hook"
-    dropped = 0
 
     def __init__(self, action):
         self.action, self.fired = action, False
-
-    async def __aenter__(self):
-        return self
-
-    async def __aexit__(self, *exc):
-        pass
-
-    def on_tick(self, rec):
-        pass
 
     def on_event(self, ev):
         if ev.kind == "segment_start" and not self.fired:
