@@ -28,7 +28,10 @@ the first attempt started: if the state shows the manoeuvre under way (or
 done) the reply was lost and nothing is re-sent; only when fresh state shows
 no sign of it after ``manoeuvre_start_s`` is the command assumed lost and
 sent again. If the drone answers a re-send with ``error Not joystick`` it is
-busy with the first attempt, and the client keeps waiting for that one.
+busy with the first attempt, and the client keeps waiting for that one; the
+same refusal of a first attempt means it did not run, so it is re-sent after
+``busy_retry_s``. An ``ok`` the state contradicts (``takeoff`` answered while
+``h`` is still low, a turn answered before the yaw moved) is not accepted.
 Limits: horizontal moves are judged from ``vgx``/``vgy``, so strong wind
 drift can look like motion; without fresh state no manoeuvre is re-sent.
 
@@ -85,6 +88,7 @@ class TelloClientConfig(BaseModel):
     late_reply_guard_s: float = Field(1.0, ge=0, description="wait this long for a timed-out command's reply")
     manoeuvre_start_s: float = Field(3.0, gt=0, description="fresh state showing no motion this long = command lost")
     lost_reply_quiet_s: float = Field(3.0, gt=0, description="state showing the manoeuvre done this long = its reply was lost")
+    busy_retry_s: float = Field(0.5, gt=0, description="wait before re-sending a manoeuvre the drone refused as busy")
     state_fresh_s: float = Field(0.5, gt=0)
     airborne_h_cm: float = Field(20.0, gt=0, description="state h at or above this means airborne")
     landed_h_cm: float = Field(5.0, ge=0, description="state h at or below this means on the ground")
@@ -155,7 +159,7 @@ class TelloVehicle:
             k: 0 for k in (
                 "commands_sent", "retries", "timeouts", "late_replies", "stray_replies", "rejected_replies",
                 "garbage_replies", "rc_sent", "keepalives", "state_received", "state_malformed",
-                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "foreign_datagrams", "socket_errors",
+                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "busy_refusals", "foreign_datagrams", "socket_errors",
             )
         }
         self.last_state_error: str | None = None
@@ -438,7 +442,10 @@ class TelloVehicle:
             self._in_manoeuvre = True
             try:
                 resent = False
-                for _ in range(cfg.attempts):
+                busy_deadline = self.now() + timeout
+                attempt_no = 0
+                while attempt_no < cfg.attempts:
+                    attempt_no += 1
                     watch = _Watch(before=dict(self._state), t_sent=self.now(), resent=resent)
 
                     def observe() -> None:
@@ -472,9 +479,17 @@ class TelloVehicle:
                                 and now - watch.t_sent > cfg.manoeuvre_start_s)
 
                     reply = await self._attempt_once(text, parsed, timeout, give_up, plausible)
-                    while reply is not None and reply.startswith("error Not joystick") and watch.resent:
+                    while reply is not None and _is_busy(reply) and watch.resent:
                         # busy with our earlier attempt: its own reply is still to come
                         reply = await self._wait_reply_only(parsed, text, timeout, plausible)
+                    if reply is not None and _is_busy(reply):
+                        # refused because the drone is still finishing something: not executed, safe to re-send
+                        self.counters["busy_refusals"] += 1
+                        if self.now() > busy_deadline:
+                            raise VehicleError(f"Tello {self.name}: {text!r} refused as busy for {timeout:.1f} s: {reply!r}")
+                        attempt_no -= 1  # a refusal is not an attempt that may have run
+                        await asyncio.sleep(cfg.busy_retry_s)
+                        continue
                     if reply is not None:
                         if P.is_ok(reply):
                             return
@@ -663,6 +678,10 @@ class TelloVehicle:
                     await self.query("battery?")
                 except VehicleError:
                     pass
+
+
+def _is_busy(reply: str) -> bool:
+    return reply.startswith("error Not joystick")
 
 
 def _num(state: dict[str, float | str], key: str, default: float = 0.0) -> float:

@@ -15,7 +15,7 @@ FAST_EMULATOR = dict(command_port=0, takeoff_height_m=0.5, takeoff_settle_s=0.1)
 FAST_CLIENT = dict(
     host="127.0.0.1", local_host="127.0.0.1", state_host="127.0.0.1", state_port=0,
     takeoff_timeout_s=10.0, land_timeout_s=10.0, move_base_timeout_s=6.0,
-    manoeuvre_start_s=1.5, lost_reply_quiet_s=1.0, late_reply_guard_s=3.0,
+    manoeuvre_start_s=1.5, lost_reply_quiet_s=2.0, late_reply_guard_s=3.0, state_fresh_s=1.0,
 )
 
 

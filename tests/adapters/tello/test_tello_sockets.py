@@ -120,8 +120,9 @@ def test_rc_stream_is_latest_value_wins_and_decays_to_zero_when_the_loop_stops()
 def test_keepalive_when_the_rc_stream_is_off_and_foreign_datagrams_are_ignored():
     async def main():
         async with rig(client={"keepalive_s": 0.4}) as (emu, cl):
-            await wait_for(lambda: cl.counters["keepalives"] >= 2, what="two keep-alives")
-            assert sum(1 for _, cmd, _ in emu.replies if cmd == "battery?") >= 2
+            await wait_for(lambda: sum(1 for _, cmd, _ in emu.replies if cmd == "battery?") >= 2,
+                           what="two keep-alives answered")
+            assert cl.counters["keepalives"] >= 2
             s = raw_socket()
             try:
                 s.sendto(b"ok", ("127.0.0.1", cl.local_port))  # from some other port: not the drone
@@ -193,6 +194,23 @@ def test_reply_delayed_past_its_timeout_never_completes_the_next_command():
             assert cl.counters["late_replies"] == 1
             assert await cl.query("speed?") == "60.0"
     run(main(), timeout=30)
+
+
+def test_manoeuvre_refused_as_busy_is_resent_and_runs_once():
+    async def main():
+        async with rig() as (emu, cl):
+            await cl.takeoff()
+            other = raw_socket()  # a second controller keeps the drone busy with a turn
+            try:
+                other.sendto(b"cw 120", emu.address)
+                await wait_for(lambda: emu.executed[-1].command == "cw 120", what="turn started")
+                await cl.move("left", 30)
+            finally:
+                other.close()
+            assert cl.counters["busy_refusals"] >= 1
+            assert emu.executed_count("left 30") == 1
+            assert [c.command for c in emu.completed][-2:] == ["cw 120", "left 30"]
+    run(main())
 
 
 def test_garbage_first_reply_to_command_is_retried():
