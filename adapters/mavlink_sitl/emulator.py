@@ -24,6 +24,10 @@ for the offboard rules a GCS has to live with (DESIGN.md section 7):
   ``offboard_loss_action``. PX4's default without RC is RTL; this emulator is
   for indoor flight and defaults to LAND (AUTO_LAND), with HOLD (AUTO_LOITER)
   as the other choice.
+* Hold (AUTO_LOITER, also entered after takeoff and by ``Offboard.stop()``)
+  holds the position and heading where it was entered with a P loop on the
+  estimate (PI, like PX4's position loop plus its velocity integral); steady
+  wind does not push it away.
 * After touchdown it disarms by itself after COM_DISARM_LAND (2 s); armed on
   the ground without a takeoff it disarms after COM_DISARM_PRFLT (10 s).
 
@@ -116,6 +120,11 @@ class Px4EmulatorConfig(BaseModel):
     takeoff_alt_m: float = Field(2.5, gt=0.0, description="MIS_TAKEOFF_ALT")
     offboard_loss_timeout_s: float = Field(1.0, gt=0.0, description="COM_OF_LOSS_T")
     offboard_loss_action: FailsafeAction = FailsafeAction.LAND
+    hold_kp_xy: float = Field(0.95, ge=0.0, description="MPC_XY_P: Hold's position gain, 1/s")
+    hold_kp_z: float = Field(1.0, ge=0.0, description="MPC_Z_P, 1/s")
+    hold_ki_xy: float = Field(0.4, ge=0.0, description="Hold's integral gain, 1/s^2 (stands in for PX4's velocity-loop integral against steady wind)")
+    hold_kp_yaw: float = Field(1.0, ge=0.0, description="Hold's heading gain, 1/s")
+    hold_max_mps: float = Field(1.0, gt=0.0, description="Hold's correction speed limit")
     disarm_after_land_s: float = Field(2.0, ge=0.0, description="COM_DISARM_LAND")
     disarm_preflight_s: float = Field(10.0, ge=0.0, description="COM_DISARM_PRFLT; 0 disables")
     gcs_timeout_s: float = Field(3.0, gt=0.0, description="GCS heartbeat age at which a link-loss event is logged")
@@ -221,6 +230,8 @@ class Px4Emulator:
         self._landed_since: float | None = 0.0
         self._armed_on_ground_since: float | None = None
         self._obs = None
+        self._hold_at: tuple[tuple[float, float, float], float] | None = None
+        self._hold_i = [0.0, 0.0]
         self._streams: dict[str, _Stream] = {}
         for name, hz in self.config.stream_hz.items():
             msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
@@ -306,8 +317,10 @@ class Px4Emulator:
         world = self.world
         # the flight state machine before the physics step, like PX4's commander
         self._update_offboard(t)
-        if self.mode is Px4Mode.OFFBOARD and world.state is FlightState.FLYING:
+        if world.state is FlightState.FLYING and self.mode is Px4Mode.OFFBOARD:
             world.set_command(self._setpoint_cmd)
+        elif world.state is FlightState.FLYING and self.mode is Px4Mode.AUTO_LOITER:
+            world.set_command(self._hold_command(t - world.t))
         else:
             world.set_command(BodyVelocityCommand.zero())
         before = world.state
@@ -323,6 +336,29 @@ class Px4Emulator:
                 # keep the average rate even when ticks and periods do not divide
                 stream.next_t = max(stream.next_t + stream.period_s, t - stream.period_s)
                 self._send_stream(name)
+
+    def _hold_command(self, dt: float) -> BodyVelocityCommand:
+        """PX4 Hold: a PI loop on the estimate back to where Hold was entered (steady wind does not push it away)."""
+        obs = self._obs or self.world.observe()
+        if self._hold_at is None:
+            self._hold_at = (obs.position, obs.yaw)
+            self._hold_i = [0.0, 0.0]
+        (hx, hy, hz), hyaw = self._hold_at
+        cfg = self.config
+        ex, ey = hx - obs.position[0], hy - obs.position[1]
+        ix, iy = self._hold_i
+        lim = cfg.hold_max_mps
+        ix = max(-lim, min(lim, ix + cfg.hold_ki_xy * ex * dt))
+        iy = max(-lim, min(lim, iy + cfg.hold_ki_xy * ey * dt))
+        self._hold_i = [ix, iy]
+        vx, vy = cfg.hold_kp_xy * ex + ix, cfg.hold_kp_xy * ey + iy
+        n = math.hypot(vx, vy)
+        if n > cfg.hold_max_mps:
+            vx, vy = vx * cfg.hold_max_mps / n, vy * cfg.hold_max_mps / n
+        vz = max(-cfg.hold_max_mps, min(cfg.hold_max_mps, cfg.hold_kp_z * (hz - obs.position[2])))
+        c, s = math.cos(obs.yaw), math.sin(obs.yaw)
+        yaw_err = frames.wrap_pi(hyaw - obs.yaw)
+        return BodyVelocityCommand(c * vx + s * vy, -s * vx + c * vy, vz, cfg.hold_kp_yaw * yaw_err)
 
     def _update_offboard(self, t: float) -> None:
         if self.mode is not Px4Mode.OFFBOARD:
@@ -374,6 +410,7 @@ class Px4Emulator:
             return
         self._log("mode", mode=mode.name, was=self.mode.name, reason=reason)
         self.mode = mode
+        self._hold_at = None  # Hold holds where it is entered
         self._send_stream("HEARTBEAT")
 
     def _set_armed(self, armed: bool, reason: str) -> None:

@@ -2,6 +2,7 @@
 
 import asyncio
 import contextlib
+import math
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
@@ -94,7 +95,8 @@ async def _stream_setpoints(gcs: RawGcs, forward: float = 0.0):
 def test_offboard_needs_a_setpoint_stream_and_fails_safe_when_it_stops(action, failsafe_mode):
     async def main():
         async with RawGcs() as gcs:
-            cfg = Px4EmulatorConfig(gcs_port=gcs.port, offboard_loss_action=action, seed=3)
+            # in steady 2 m/s wind, so that Hold has to hold
+            cfg = Px4EmulatorConfig(gcs_port=gcs.port, offboard_loss_action=action, seed=3, scenario="steady_wind_2ms")
             async with Px4Emulator(cfg) as emu:
                 await gcs.wait_for(lambda m: m.get_type() == "HEARTBEAT")
                 # PX4 refuses to disarm in the air, and to take off disarmed
@@ -132,6 +134,11 @@ def test_offboard_needs_a_setpoint_stream_and_fails_safe_when_it_stops(action, f
                     assert [e.data["reason"] for e in emu.events_of("disarmed")] == ["landed"]
                 else:
                     assert emu.world.state is FlightState.FLYING
+                    p_fs = emu.world.truth().position
+                    t_fs = emu.now()
+                    while emu.now() < t_fs + 6.0:  # without Hold, 6 s of this wind is metres of drift
+                        await asyncio.sleep(0.1)
+                    assert math.dist(emu.world.truth().position, p_fs) < 0.3
                     assert await gcs.command(M.MAV_CMD_NAV_LAND) == M.MAV_RESULT_ACCEPTED
 
     asyncio.run(main())
