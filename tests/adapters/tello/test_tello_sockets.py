@@ -150,13 +150,13 @@ def test_emergency_stops_motors_even_during_a_manoeuvre():
 
 def test_stray_ok_never_completes_a_read_or_a_takeoff():
     async def main():
-        async with rig() as (emu, cl):
+        async with rig(client={"read_timeout_s": 4.0}) as (emu, cl):
             client_addr = ("127.0.0.1", cl.local_port)
             emu.inject(b"ok", client_addr)  # nothing pending
             await wait_for(lambda: cl.counters["stray_replies"] == 1, what="stray counted")
             assert await cl.query("battery?") == "87"
 
-            emu.delay_next_reply("battery?", 0.5)
+            emu.delay_next_reply("battery?", 1.0)
             read = asyncio.create_task(cl.query("battery?"))
             await wait_for(lambda: emu.replies and emu.replies[-1][1] == "battery?" and len(emu.replies) >= 3,
                            what="second battery? executed")
