@@ -158,8 +158,9 @@ class TelloVehicle:
         self.counters: dict[str, int] = {
             k: 0 for k in (
                 "commands_sent", "retries", "timeouts", "late_replies", "stray_replies", "rejected_replies",
-                "garbage_replies", "rc_sent", "keepalives", "state_received", "state_malformed",
-                "manoeuvre_resends", "lost_replies_confirmed_by_state", "implausible_replies", "busy_refusals", "foreign_datagrams", "socket_errors",
+                "garbage_replies", "implausible_replies", "foreign_datagrams", "busy_refusals",
+                "manoeuvre_resends", "lost_replies_confirmed_by_state", "rc_sent", "keepalives",
+                "state_received", "state_malformed", "socket_errors",
             )
         }
         self.last_state_error: str | None = None
@@ -173,7 +174,8 @@ class TelloVehicle:
         self._peer_ip: str | None = None
         self._answered = asyncio.Event()
         self._last_text: str | None = None
-        self._last_send_t = -math.inf
+        self._last_send_t = -math.inf  # any datagram (rc included): for the keep-alive
+        self._last_command_t = -math.inf  # last reply-expecting command: for the late-reply guard
         self._last_heard_t: float | None = None
         self._state: dict[str, float | str] = {}
         self._state_t: float | None = None
@@ -308,6 +310,7 @@ class TelloVehicle:
             self.counters["foreign_datagrams"] += 1  # not from the drone's command port: never a reply
             return
         self._last_heard_t = self.now()
+        outstanding = self._unanswered > 0 or self._late_window_open
         if self._unanswered > 0:
             self._unanswered -= 1
             if self._unanswered == 0:
@@ -319,8 +322,8 @@ class TelloVehicle:
             self.counters["garbage_replies"] += 1
             return
         if not pending:
-            # nothing is waiting: a reply to a timed-out attempt, a duplicate, or a stray
-            self.counters["late_replies" if self._waiting_for_late else "stray_replies"] += 1
+            # nothing is waiting: a reply to a timed-out attempt (late), or a duplicate/stray
+            self.counters["late_replies" if outstanding else "stray_replies"] += 1
             return
         assert attempt is not None
         if not P.is_valid_reply(attempt.command, text):
@@ -329,10 +332,6 @@ class TelloVehicle:
         if attempt.accept is not None and not attempt.accept(text):
             return
         attempt.future.set_result(text)
-
-    @property
-    def _waiting_for_late(self) -> bool:
-        return self._unanswered > 0 or self._late_window_open
 
     def _send_raw(self, text: str) -> None:
         if self._cmd_transport is None:
@@ -346,7 +345,7 @@ class TelloVehicle:
             return
         self._late_window_open = True
         try:
-            remaining = self.config.late_reply_guard_s - (self.now() - self._last_send_t)
+            remaining = self.config.late_reply_guard_s - (self.now() - self._last_command_t)
             if remaining > 0:
                 self._answered.clear()
                 try:
@@ -367,6 +366,7 @@ class TelloVehicle:
         attempt = _Attempt(self._gen, parsed, text, loop.create_future(), accept)
         self._attempt = attempt
         self._send_raw(text)
+        self._last_command_t = self._last_send_t
         self._unanswered += 1
         self._answered.clear()
         self._last_text = text
@@ -480,7 +480,8 @@ class TelloVehicle:
 
                     reply = await self._attempt_once(text, parsed, timeout, give_up, plausible)
                     while reply is not None and _is_busy(reply) and watch.resent:
-                        # busy with our earlier attempt: its own reply is still to come
+                        # busy with our earlier attempt: it is running after all, its own reply is to come
+                        watch.moved = True
                         reply = await self._wait_reply_only(parsed, text, timeout, plausible)
                     if reply is not None and _is_busy(reply):
                         # refused because the drone is still finishing something: not executed, safe to re-send
