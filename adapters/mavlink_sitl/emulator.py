@@ -192,7 +192,8 @@ class Px4Emulator:
     """
 
     def __init__(self, config: Px4EmulatorConfig | None = None, world: World | None = None) -> None:
-        self.config = config or Px4EmulatorConfig()
+        # a private copy: PARAM_SET changes it, the caller's object stays as given
+        self.config = (config or Px4EmulatorConfig()).model_copy(deep=True)
         cfg = self.config
         self.world = world or World(load_plant_preset(cfg.plant_preset), cfg.scenario, seed=cfg.seed)
         self.events: list[EmulatorEvent] = []
@@ -361,7 +362,7 @@ class Px4Emulator:
         return BodyVelocityCommand(c * vx + s * vy, -s * vx + c * vy, vz, cfg.hold_kp_yaw * yaw_err)
 
     def _update_offboard(self, t: float) -> None:
-        if self.mode is not Px4Mode.OFFBOARD:
+        if self.mode is not Px4Mode.OFFBOARD or not self.armed:  # PX4 fails over only when armed
             return
         age = math.inf if self._last_setpoint_t is None else t - self._last_setpoint_t
         if age > self.config.offboard_loss_timeout_s:

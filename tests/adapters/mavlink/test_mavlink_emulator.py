@@ -175,3 +175,18 @@ def test_cut_link_drops_traffic_both_ways_and_logs_the_gcs_loss():
                 assert kinds.index("link_forced_down") < kinds.index("gcs_link_lost") < kinds.index("link_forced_up")
 
     asyncio.run(main())
+
+
+@pytest.mark.sockets
+def test_seeded_downlink_loss_drops_about_the_configured_share():
+    async def main():
+        async with RawGcs() as gcs:
+            async with Px4Emulator(Px4EmulatorConfig(gcs_port=gcs.port, loss_down=0.3, seed=7)) as emu:
+                await gcs.wait_for(lambda m: emu.counters["tx_messages"] >= 400, timeout=20.0)
+                share = emu.counters["tx_dropped"] / emu.counters["tx_messages"]
+                assert 0.22 < share < 0.38
+                # what was not dropped arrived (minus what is still in flight)
+                await asyncio.sleep(0.1)
+                assert len(gcs.received) >= 0.9 * (emu.counters["tx_messages"] - emu.counters["tx_dropped"]) - 50
+
+    asyncio.run(main())
