@@ -12,16 +12,14 @@ run ``rerun recording.rrd`` there.
 
 from __future__ import annotations
 
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
 from rich.console import Console
 
-from gcs.telemetry.rerun_sink import has_display
+from gcs.telemetry.rerun_sink import RerunSinkError, has_display, viewer_executable
 
 RECORDING_NAME = "recording.rrd"
 
@@ -49,21 +47,6 @@ def find_recording(run: Path) -> Path:
     raise WatchError(f"{run}: no such file or directory")
 
 
-def find_viewer() -> list[str]:
-    """The command that starts the rerun viewer."""
-    exe = shutil.which("rerun")
-    if exe is None:
-        candidate = Path(sys.executable).parent / "rerun"
-        exe = str(candidate) if candidate.is_file() else None
-    if exe is None:
-        try:
-            import rerun_cli  # noqa: F401  (ships the viewer binary)
-        except ImportError:
-            raise WatchError("the rerun viewer is not installed (pip install rerun-sdk)") from None
-        return [sys.executable, "-m", "rerun"]
-    return [exe]
-
-
 def watch(
     run: Path = typer.Argument(..., help="a run directory (opens its recording.rrd) or an .rrd file"),
     viewer: Optional[str] = typer.Option(None, "--viewer", help="viewer command (default: rerun from rerun-sdk)"),
@@ -72,7 +55,7 @@ def watch(
     err = Console(stderr=True)
     try:
         rrd = find_recording(run)
-        cmd = [viewer] if viewer else find_viewer()
+        cmd = [viewer] if viewer else [viewer_executable()]
         if viewer is None and not has_display():
             raise WatchError(
                 f"no graphical display (DISPLAY/WAYLAND_DISPLAY unset) to show {rrd}; "
@@ -82,7 +65,7 @@ def watch(
             # the viewer also hosts a gRPC server (default: every interface); keep it on this machine
             cmd += ["--bind", "127.0.0.1"]
         proc = subprocess.Popen([*cmd, str(rrd)], start_new_session=True)
-    except WatchError as exc:
+    except (WatchError, RerunSinkError) as exc:
         err.print(f"gcs watch: error: {exc}", markup=False, highlight=False, soft_wrap=True)
         raise typer.Exit(2) from None
     except OSError as exc:

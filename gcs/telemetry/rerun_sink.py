@@ -26,6 +26,9 @@ from __future__ import annotations
 
 import asyncio
 import os
+import shutil
+import socket
+import subprocess
 import sys
 import threading
 import time
@@ -40,6 +43,8 @@ from gcs.telemetry._queue import BoundedHandoff
 from gcs.telemetry.base import Event, TickRecord
 
 TIMELINE = "flight_time"
+DEFAULT_PORT = 9876  # rerun's usual viewer port, so a second run streams into the viewer already open
+SERVER_START_S = 15.0
 MODE_CODES = {"T": 0.0, "C": 1.0, "S": 2.0, "HOLD": 3.0}
 PER_TICK_ENTITIES = (
     "world/vehicle",
@@ -62,6 +67,31 @@ def has_display() -> bool:
     if sys.platform != "linux":
         return True
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def viewer_executable() -> str:
+    """The rerun binary shipped with rerun-sdk (the binary itself, not the Python wrapper, so a
+    process we start is the process we stop)."""
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).parent / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
+        if exe.is_file():
+            return str(exe)
+    except ImportError:
+        pass
+    found = shutil.which("rerun")
+    if found is None:
+        raise RerunSinkError("the rerun viewer is not installed (pip install rerun-sdk)")
+    return found
+
+
+def _port_open(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.3):
+            return True
+    except OSError:
+        return False
 
 
 def terminal_radii(meta: dict[str, Any]) -> dict[str, float]:
@@ -155,6 +185,7 @@ class RerunSink:
         self._thread: threading.Thread | None = None
         self._rec: Any = None
         self.server_uri: str | None = None
+        self._server: subprocess.Popen | None = None
         self.worker_error: str | None = None
         self.ticks_logged = 0
 
@@ -194,10 +225,15 @@ class RerunSink:
                 assert self.path is not None
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 rec.save(self.path, default_blueprint=blueprint)
-            elif self.mode == "serve":
-                self.server_uri = rec.serve_grpc(grpc_port=self.grpc_port, default_blueprint=blueprint)
             else:
-                rec.spawn(default_blueprint=blueprint)
+                # rerun's own spawn()/serve_grpc() listen on every interface; run the binary
+                # ourselves bound to loopback and stream to it
+                port = self.grpc_port or DEFAULT_PORT
+                self._start_server(port)
+                self.server_uri = f"rerun+http://127.0.0.1:{port}/proxy"
+                rec.connect_grpc(self.server_uri, default_blueprint=blueprint)
+        except RerunSinkError:
+            raise
         except Exception as exc:
             raise RerunSinkError(f"rerun {self.mode}: {type(exc).__name__}: {exc}") from None
         if self.run_id:
@@ -220,6 +256,26 @@ class RerunSink:
         self._thread = threading.Thread(target=self._worker, name="rerun-sink", daemon=True)
         self._thread.start()
 
+    def _start_server(self, port: int) -> None:
+        """A viewer (spawn) or a headless proxy (serve) on 127.0.0.1:port; reuse one already there."""
+        if _port_open(port):
+            return  # e.g. the viewer spawned by the previous run: stream into it
+        args = ["--bind", "127.0.0.1", "--port", str(port)]
+        if self.mode == "serve":
+            args = ["--serve-grpc", *args]
+        self._server = subprocess.Popen(
+            [viewer_executable(), *args], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL, start_new_session=True,
+        )
+        deadline = time.monotonic() + SERVER_START_S
+        while time.monotonic() < deadline:
+            if self._server.poll() is not None:
+                raise RerunSinkError(f"rerun {self.mode}: the rerun process exited with {self._server.returncode}")
+            if _port_open(port):
+                return
+            time.sleep(0.05)
+        raise RerunSinkError(f"rerun {self.mode}: nothing listens on 127.0.0.1:{port} after {SERVER_START_S} s")
+
     def _close(self) -> None:
         if self._thread is None or self._q is None:
             return
@@ -229,8 +285,15 @@ class RerunSink:
         try:
             self._rec.flush()
         finally:
-            if self.mode == "save":
-                self._rec.disconnect()
+            self._rec.disconnect()
+            # a spawned viewer stays open for the operator; a serve-mode proxy ends with the run
+            if self.mode == "serve" and self._server is not None and self._server.poll() is None:
+                self._server.terminate()
+                try:
+                    self._server.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    self._server.kill()
+                    self._server.wait(timeout=5)
 
     def _worker(self) -> None:
         assert self._q is not None

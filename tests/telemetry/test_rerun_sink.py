@@ -22,6 +22,10 @@ def _record(path: Path, stream, **kw) -> RerunSink:
             for item in stream:
                 (sink.on_tick if isinstance(item, TickRecord) else sink.on_event)(item)
                 await asyncio.sleep(0)
+            # wait (on the condition) until the saver has written every tick it was forwarded
+            deadline = asyncio.get_running_loop().time() + 60
+            while _rows_saved(saved, "/series/e_pos") < n_ticks and asyncio.get_running_loop().time() < deadline:
+                await asyncio.sleep(0.1)
         return sink
 
     return asyncio.run(main())
@@ -144,3 +148,65 @@ def test_spawn_without_display_is_a_clear_error(monkeypatch: pytest.MonkeyPatch)
 
     with pytest.raises(RerunSinkError, match="no graphical display"):
         asyncio.run(main())
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _rows_saved(path: Path, entity: str) -> int:
+    """Temporal rows of ``entity`` in an .rrd still being written (0 while unreadable)."""
+    try:
+        return len(_read(path)[0][entity])
+    except (OSError, ValueError):
+        return 0
+
+
+@pytest.mark.sockets
+def test_serve_mode_streams_to_a_loopback_proxy(tmp_path: Path) -> None:
+    """serve: our own rerun proxy on 127.0.0.1; a second rerun process saves what it forwards."""
+    import subprocess
+
+    from gcs.telemetry.rerun_sink import viewer_executable
+
+    stream = list(synthetic_flight("srv", SyntheticMission(segment_s=1.0)))
+    n_ticks = sum(isinstance(x, TickRecord) for x in stream)
+    saved = tmp_path / "served.rrd"
+    port = _free_port()
+
+    async def main() -> int:
+        sink = RerunSink("serve", grpc_port=port, run_id="srv")
+        async with sink:
+            assert sink.server_uri == f"rerun+http://127.0.0.1:{port}/proxy"
+            server = sink._server
+            assert server is not None
+            cmdline = Path(f"/proc/{server.pid}/cmdline").read_bytes().split(b"\0")
+            assert [b"--bind", b"127.0.0.1"] == cmdline[cmdline.index(b"--bind"):cmdline.index(b"--bind") + 2]
+            saver = subprocess.Popen(
+                [viewer_executable(), "--bind", "127.0.0.1", "--port", str(_free_port()), "--save", str(saved),
+                 sink.server_uri], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            )
+            for item in stream:
+                (sink.on_tick if isinstance(item, TickRecord) else sink.on_event)(item)
+                await asyncio.sleep(0)
+            # wait (on the condition) until the saver has written every tick it was forwarded
+            deadline = asyncio.get_running_loop().time() + 60
+            while _rows_saved(saved, "/series/e_pos") < n_ticks and asyncio.get_running_loop().time() < deadline:
+                await asyncio.sleep(0.1)
+        try:
+            saver.wait(timeout=30)  # it stops by itself when the proxy goes away
+        finally:
+            if saver.poll() is None:
+                saver.kill()
+                saver.wait(timeout=10)
+        assert server.poll() is not None  # the proxy ended with the run
+        return sink.ticks_logged
+
+    assert asyncio.run(main()) == n_ticks == 40
+    times, _, _ = _read(saved)
+    for entity in PER_TICK_ENTITIES:
+        assert len(times["/" + entity]) == n_ticks, entity
