@@ -12,6 +12,7 @@ Figures (all measured in this run):
   * command latency: send_velocity() call -> first arrival of that value at
     the vehicle (latest-value-wins slot + MAVSDK + UDP).
   * send_velocity() cost in the control loop, vs a bare attribute store.
+  * the emulator's CPU share alone, vs an idle event loop.
 """
 
 from __future__ import annotations
@@ -152,6 +153,19 @@ async def setpoint_stream(rate_hz: float, seconds: float) -> dict[str, list[floa
             "matched": [len(seen) / max(1, len(sent_at))], "call": [call_s], "store": [store_s]}
 
 
+async def emulator_cpu(seconds: float) -> tuple[float, float, float]:
+    """Process CPU share (of one core) of the emulator alone, and of an idle loop (baseline)."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    await asyncio.sleep(seconds)
+    idle = (time.process_time() - c0) / (time.perf_counter() - w0)
+    async with Px4Emulator(Px4EmulatorConfig(gcs_port=free_udp_port())) as emu:
+        c0, w0 = time.process_time(), time.perf_counter()
+        await asyncio.sleep(seconds)
+        busy = (time.process_time() - c0) / (time.perf_counter() - w0)
+        rate = emu.counters["tx_messages"] / emu.now()
+    return busy, idle, rate
+
+
 async def main(runs: int, seconds: float, rate_hz: float) -> None:
     print(f"bench_mavlink: {runs} connect runs, {seconds:g} s setpoint stream at {rate_hz:g} Hz, python {sys.version.split()[0]}")
     raw = [await raw_connect_to_armed() for _ in range(runs)]
@@ -160,6 +174,9 @@ async def main(runs: int, seconds: float, rate_hz: float) -> None:
     connected = [s[0] for s in sdk]
     ack = [s[1] for s in sdk]
     seen = [s[2] for s in sdk]
+    busy, idle, msg_rate = await emulator_cpu(min(seconds, 5.0))
+    print(f"\nemulator alone: {busy * 100:5.1f}% of one core ({msg_rate:.0f} MAVLink msgs/s out); "
+          f"idle-loop baseline {idle * 100:4.1f}%")
     print("\nconnect-to-armed (s, median of runs; min..max)")
     print(f"  baseline raw pymavlink heartbeat->ARM ACK : {raw_med:7.3f}  ({min(raw):.3f}..{max(raw):.3f})")
     print(f"  MavsdkVehicle connected + local position  : {statistics.median(connected):7.3f}  "
