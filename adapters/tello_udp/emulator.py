@@ -67,6 +67,7 @@ class TelloEmulatorConfig(BaseModel):
     physics_rate_hz: float = Field(200.0, gt=0)
     state_rate_hz: float = Field(10.0, gt=0)
     takeoff_height_m: float = Field(0.8, gt=0)
+    takeoff_spinup_s: float = Field(1.0, ge=0, description="motor spin-up before the climb starts (s)")
     takeoff_settle_s: float = Field(0.5, ge=0, description="hover after the climb before `ok` (s)")
     autoland_after_s: float = Field(15.0, gt=0, description="land after this long without any command while flying (s)")
     rc_hold_s: float = Field(0.5, gt=0, description="an rc value is held this long, then hover (s)")
@@ -93,6 +94,7 @@ class _Manoeuvre:
     target_yaw: float | None = None
     integral: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     settle_until: float | None = None
+    climb_at: float | None = None  # takeoff: when the motors have spun up
 
 
 @dataclass(frozen=True, slots=True)
@@ -303,8 +305,9 @@ class TelloEmulator:
                 self._reply("error No valid battery", addr, text)
                 return
             self._log(text)
-            world.takeoff(self.config.takeoff_height_m)
-            self._manoeuvre = _Manoeuvre(text, cmd.kind, addr, self.now())
+            # motors spin up first; the climb (and the state's h) starts takeoff_spinup_s later
+            self._manoeuvre = _Manoeuvre(text, cmd.kind, addr, self.now(),
+                                         settle_until=None, climb_at=self.now() + self.config.takeoff_spinup_s)
             return
         if world.state is not FlightState.FLYING:
             self._reply("error Motor stop" if world.state is FlightState.LANDED else "error Not joystick", addr, text)
@@ -454,6 +457,11 @@ class TelloEmulator:
             self._finish(m, "error")
             return
         if m.kind is K.TAKEOFF:
+            if m.climb_at is not None:
+                if now < m.climb_at:
+                    return
+                m.climb_at = None
+                world.takeoff(cfg.takeoff_height_m)
             if world.state is FlightState.FLYING:
                 if m.settle_until is None:
                     m.settle_until = now + cfg.takeoff_settle_s

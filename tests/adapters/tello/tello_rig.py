@@ -11,7 +11,7 @@ from gcs.adapters.tello_udp.client import TelloClientConfig, TelloVehicle
 from gcs.adapters.tello_udp.emulator import TelloEmulator, TelloEmulatorConfig, TelloFaults, make_tello_world
 
 # fast but honest: a short climb, generous timeouts (tests wait on conditions, never on luck)
-FAST_EMULATOR = dict(command_port=0, takeoff_height_m=0.5, takeoff_settle_s=0.1)
+FAST_EMULATOR = dict(command_port=0, takeoff_height_m=0.5, takeoff_spinup_s=0.2, takeoff_settle_s=0.1)
 FAST_CLIENT = dict(
     host="127.0.0.1", local_host="127.0.0.1", state_host="127.0.0.1", state_port=0,
     takeoff_timeout_s=10.0, land_timeout_s=10.0, move_base_timeout_s=6.0,

@@ -213,6 +213,19 @@ def test_manoeuvre_refused_as_busy_is_resent_and_runs_once():
     run(main())
 
 
+def test_slow_start_looks_lost_but_the_busy_refusal_of_the_resend_prevents_a_second_takeoff():
+    async def main():
+        # the motors spin up for 2.5 s; the client suspects a lost command after 1 s and re-sends
+        async with rig(emulator={"takeoff_spinup_s": 2.5}, client={"manoeuvre_start_s": 1.0}) as (emu, cl):
+            await wait_for(lambda: "h" in cl.state, what="state")
+            await cl.takeoff()
+            assert cl.counters["manoeuvre_resends"] == 1
+            assert emu.executed_count("takeoff") == 1
+            assert [r for _, c, r in emu.replies if c == "takeoff"] == ["error Not joystick", "ok"]
+            assert emu.world.state is FlightState.FLYING
+    run(main())
+
+
 def test_garbage_first_reply_to_command_is_retried():
     async def main():
         async with rig(client={"control_timeout_s": 0.5}, faults={"garbage_first_command_reply": True}) as (emu, cl):
