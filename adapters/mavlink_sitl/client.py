@@ -4,8 +4,8 @@
 ``pose_source`` (a ``MavsdkPoseSource``) implements ``PoseSource`` from the
 same MAVSDK System: position and velocity from LOCAL_POSITION_NED (MAVSDK's
 ``position_velocity_ned``; not ``velocity_ned``, which is GLOBAL_POSITION_INT at
-1 cm/s), heading from ATTITUDE_QUATERNION, yaw rate from the body rates. NED/FRD
-is converted to our frames in ``frames`` only.
+1 cm/s), heading from ATTITUDE_QUATERNION. NED/FRD is converted to our
+frames in ``frames`` only.
 
 Offboard: a zero setpoint is streamed before ``Offboard.start()`` (PX4 rejects
 the switch otherwise); then a sender task pushes the latest command with
@@ -14,7 +14,9 @@ least at ``setpoint_rate_hz``. ``send_velocity`` only stores the command
 (latest value wins), wakes the sender and never blocks. A command older than
 ``command_timeout_s`` is replaced by zero: MAVSDK keeps re-sending its last
 setpoint at 20 Hz by itself, so a stalled control loop must not leave the
-vehicle flying at its last velocity.
+vehicle flying at its last velocity. (If the whole Python process freezes,
+MAVSDK's own C++ thread still re-sends the last setpoint: a limit of MAVSDK's
+offboard design that only the vehicle's own failsafes cover.)
 
 Safety (last line; the runtime clamps first): every setpoint is clamped to the
 configured limits and the clamps are counted. When no telemetry arrives for
@@ -32,7 +34,7 @@ import logging
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Awaitable, Callable
+from typing import Any, Callable, Coroutine
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -187,7 +189,6 @@ class MavsdkVehicle:
         self._mode = ""
         self._battery_pct: float | None = None
         self._yaw_ned = math.nan
-        self._yaw_rate_ned = 0.0
         self._position_ned: tuple[float, float, float] | None = None
         # send timestamps (loop time) of the last setpoints, for the bench
         self.setpoint_times: deque[float] = deque(maxlen=10_000)
@@ -228,7 +229,6 @@ class MavsdkVehicle:
         tel = self._telemetry
         self._spawn(self._follow(tel.subscribe_position_velocity_ned(), self._on_position_velocity), "position")
         self._spawn(self._follow(tel.subscribe_attitude_quaternion(), self._on_quaternion), "attitude")
-        self._spawn(self._follow(tel.subscribe_attitude_angular_velocity_body(), self._on_rates), "rates")
         self._spawn(self._follow(tel.subscribe_armed(), self._on_armed), "armed")
         self._spawn(self._follow(tel.subscribe_in_air(), self._on_in_air), "in_air")
         self._spawn(self._follow(tel.subscribe_landed_state(), self._on_landed_state), "landed_state")
@@ -239,7 +239,7 @@ class MavsdkVehicle:
             await asyncio.wait_for(self._position_seen.wait(), cfg.position_timeout_s)
         except asyncio.TimeoutError:
             raise VehicleError(
-                f"mavlink: connected to {cfg.url} but no valid LOCAL_POSITION_NED within {cfg.position_timeout_s:g} s"
+                f"mavlink: connected to {cfg.url} but no valid LOCAL_POSITION_NED + attitude within {cfg.position_timeout_s:g} s"
             ) from None
 
     async def __aexit__(self, *exc: object) -> None:
@@ -473,8 +473,8 @@ class MavsdkVehicle:
         }
 
     # -- telemetry ---------------------------------------------------------
-    def _spawn(self, coro: Awaitable[Any], name: str) -> None:
-        self._tasks.append(asyncio.ensure_future(coro))
+    def _spawn(self, coro: Coroutine[Any, Any, Any], name: str) -> None:
+        self._tasks.append(asyncio.create_task(coro, name=f"mavlink-{name}"))
 
     async def _follow(self, stream: Any, handler: Callable[[Any], None]) -> None:
         try:
@@ -509,10 +509,6 @@ class MavsdkVehicle:
     def _on_quaternion(self, q: Any) -> None:
         if all(math.isfinite(c) for c in (q.w, q.x, q.y, q.z)):
             self._yaw_ned = frames.yaw_from_quaternion_ned(q.w, q.x, q.y, q.z)
-
-    def _on_rates(self, w: Any) -> None:
-        if math.isfinite(w.yaw_rad_s):
-            self._yaw_rate_ned = w.yaw_rad_s
 
     def _on_armed(self, armed: bool) -> None:
         if armed != self._armed:
