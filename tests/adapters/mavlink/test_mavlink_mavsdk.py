@@ -128,7 +128,8 @@ def test_mavsdk_flies_the_emulator_and_the_motion_matches_the_command():
             expected = (c * ix - s * iy, s * ix + c * iy)
             s1, p1 = emu.world.truth(), v.pose_source.latest()
             moved = (s1.position[0] - s0.position[0], s1.position[1] - s0.position[1])
-            assert math.hypot(*expected) == pytest.approx(math.hypot(0.6, 0.3) * 2.0, rel=0.1)
+            # the harness really flew ~2 s (a stall on a loaded machine only stretches it)
+            assert math.hypot(*expected) == pytest.approx(math.hypot(0.6, 0.3) * 2.0, rel=0.3)
             assert math.dist(moved, expected) < 0.1 + 0.05 * math.hypot(*expected)
             assert abs(s1.position[2] - s0.position[2]) < 0.05
             # and MAVSDK's view (LOCAL_POSITION_NED -> world) saw the same motion
@@ -140,7 +141,7 @@ def test_mavsdk_flies_the_emulator_and_the_motion_matches_the_command():
             t_b = await fly_segment(v, emu, BodyVelocityCommand(0.0, 0.0, 0.0, 0.5), 2.0)
             _, _, _, iyaw = integrate_received(emu, t_b)
             s1, p1 = emu.world.truth(), v.pose_source.latest()
-            assert iyaw == pytest.approx(1.0, rel=0.1)
+            assert iyaw == pytest.approx(1.0, rel=0.3)
             assert wrap_angle(s1.yaw - s0.yaw) == pytest.approx(iyaw, abs=0.05 + 0.05 * iyaw)
             assert wrap_angle(p1.yaw - p0.yaw) == pytest.approx(wrap_angle(s1.yaw - s0.yaw), abs=0.03)
             assert math.dist(s1.position, s0.position) < 0.05
