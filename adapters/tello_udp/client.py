@@ -361,6 +361,9 @@ class TelloVehicle:
                             accept: Callable[[str], bool] | None = None) -> str | None:
         """Send once and wait for a matching reply; None on timeout (or when ``give_up()`` says so)."""
         await self._drain_late_replies(text)
+        # one pass of the event loop first, so a duplicate of the previous reply that is
+        # already in the socket buffer is read (and counted as stray) before we send
+        await asyncio.sleep(0)
         loop = asyncio.get_running_loop()
         self._gen += 1
         attempt = _Attempt(self._gen, parsed, text, loop.create_future(), accept)

@@ -226,6 +226,25 @@ def test_slow_start_looks_lost_but_the_busy_refusal_of_the_resend_prevents_a_sec
     run(main())
 
 
+def test_duplicated_replies_never_answer_the_next_command():
+    async def main():
+        async with rig(faults={"duplicate_reply": 1.0}) as (emu, cl):  # every reply arrives twice
+            for i in range(5):
+                assert await cl.command(f"speed {20 + i}") == "ok"
+                assert await cl.command(f"speed {50 + i}") == "ok"
+                assert await cl.query("speed?") == f"{50 + i}.0"
+            await wait_for(lambda: "h" in cl.state, what="state")
+            await cl.takeoff()
+            await cl.move("right", 30)
+            await cl.land()
+            assert [c.command for c in emu.completed] == ["takeoff", "right 30", "land"]
+            assert emu.executed_count("right 30") == 1
+            # every second copy was seen and set aside (`command`'s own reply was doubled too)
+            await wait_for(lambda: cl.counters["stray_replies"] == emu.counters["duplicated_replies"],
+                           what="every duplicate set aside as stray")
+    run(main())
+
+
 def test_garbage_first_reply_to_command_is_retried():
     async def main():
         async with rig(client={"control_timeout_s": 0.5}, faults={"garbage_first_command_reply": True}) as (emu, cl):
