@@ -22,10 +22,6 @@ def _record(path: Path, stream, **kw) -> RerunSink:
             for item in stream:
                 (sink.on_tick if isinstance(item, TickRecord) else sink.on_event)(item)
                 await asyncio.sleep(0)
-            # wait (on the condition) until the saver has written every tick it was forwarded
-            deadline = asyncio.get_running_loop().time() + 60
-            while _rows_saved(saved, "/series/e_pos") < n_ticks and asyncio.get_running_loop().time() < deadline:
-                await asyncio.sleep(0.1)
         return sink
 
     return asyncio.run(main())
@@ -160,8 +156,12 @@ def _free_port() -> int:
 
 def _rows_saved(path: Path, entity: str) -> int:
     """Temporal rows of ``entity`` in an .rrd still being written (0 while unreadable)."""
+    import warnings
+
     try:
-        return len(_read(path)[0][entity])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a file still being streamed has no footer yet
+            return len(_read(path)[0][entity])
     except (OSError, ValueError):
         return 0
 
