@@ -20,7 +20,16 @@ Behaviours the SDK guide does not pin down, chosen here and documented:
 rc is ignored on the ground and during a manoeuvre (but still counts as
 activity for the auto-land timer); the last rc value is held for
 ``rc_hold_s`` and then decays to hover; a manoeuvre that cannot reach its
-goal within ``manoeuvre_timeout_s`` replies ``error`` and hovers.
+goal within ``manoeuvre_timeout_s`` replies ``error`` and hovers; a
+manoeuvre sent while another runs gets ``error Not joystick``; moves and
+turns on the ground get ``error Motor stop``; state ``yaw`` is degrees,
+clockwise positive, and ``vgx/vgy/vgz`` are dm/s on body forward/right/down
+(the guide fixes neither). The auto-land timer restarts when a manoeuvre
+ends. Takeoff spins the motors up for ``takeoff_spinup_s`` before climbing.
+
+The execution log ``executed`` lists every command the drone acted on (not
+reads, not rc), ``completed`` the manoeuvres that finished, ``replies`` what
+was put on the wire; ``counters`` count faults and traffic.
 """
 
 from __future__ import annotations
@@ -44,7 +53,7 @@ if TYPE_CHECKING:
 
 
 class TelloFaults(BaseModel):
-    """Fault knobs, all drawn from one RNG seeded by ``seed``."""
+    """Fault knobs; each knob draws from its own RNG derived from ``seed`` (reproducible per knob)."""
 
     model_config = ConfigDict(extra="forbid")
 

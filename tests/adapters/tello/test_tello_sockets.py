@@ -7,7 +7,6 @@ import math
 
 import pytest
 
-from gcs.adapters.tello_udp.client import TelloClientConfig, TelloVehicle
 from gcs.adapters.tello_udp.emulator import TelloEmulator, TelloEmulatorConfig
 from gcs.runtime.interfaces import Vehicle, VehicleError
 from gcs.sim import FlightState
