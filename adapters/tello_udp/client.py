@@ -222,17 +222,23 @@ class TelloVehicle:
             self._peer_ip = infos[0][4][0]
         except (OSError, IndexError) as exc:
             raise VehicleError(f"Tello {self.name}: cannot resolve drone host {cfg.host!r}: {exc}") from None
-        self._cmd_transport, _ = await loop.create_datagram_endpoint(
-            lambda: _CommandEndpoint(self), local_addr=(cfg.local_host, cfg.local_port)
-        )
+        try:
+            self._cmd_transport, _ = await loop.create_datagram_endpoint(
+                lambda: _CommandEndpoint(self), local_addr=(cfg.local_host, cfg.local_port)
+            )
+        except OSError as exc:
+            raise VehicleError(f"Tello {self.name}: cannot bind the command socket {cfg.local_host}:{cfg.local_port}: {exc}") from None
         try:
             self._state_transport, _ = await loop.create_datagram_endpoint(
                 lambda: _StateEndpoint(self), local_addr=(cfg.state_host, cfg.state_port)
             )
-        except OSError:
+        except OSError as exc:
             self._cmd_transport.close()
             self._cmd_transport = None
-            raise
+            raise VehicleError(
+                f"Tello {self.name}: cannot bind the state port {cfg.state_host}:{cfg.state_port} "
+                f"(another Tello client running?): {exc}"
+            ) from None
 
     async def connect(self) -> None:
         """Enter SDK mode (``command``, retried on garbage or silence) and start the background tasks."""

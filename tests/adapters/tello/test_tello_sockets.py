@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from gcs.adapters.tello_udp.client import TelloClientConfig, TelloVehicle
 from gcs.adapters.tello_udp.emulator import TelloEmulator, TelloEmulatorConfig
 from gcs.runtime.interfaces import Vehicle, VehicleError
 from gcs.sim import FlightState
@@ -22,6 +23,21 @@ def test_client_is_a_vehicle_and_binds_ephemeral_ports():
             assert isinstance(cl, Vehicle)
             assert cl.local_port not in (0, 8889) and cl.state_port not in (0, 8890)
             assert emu.executed[0].command == "command"
+    run(main())
+
+
+def test_busy_state_port_is_a_clear_error():
+    async def main():
+        taken = raw_socket()
+        try:
+            port = taken.getsockname()[1]
+            cl = TelloVehicle(TelloClientConfig(host="127.0.0.1", local_host="127.0.0.1", state_host="127.0.0.1",
+                                                state_port=port))
+            with pytest.raises(VehicleError, match=f"cannot bind the state port 127.0.0.1:{port}"):
+                async with cl:
+                    pass
+        finally:
+            taken.close()
     run(main())
 
 
