@@ -6,8 +6,9 @@ For each configuration (no sink, run log, rerun save, MQTT, all three) an
 asyncio loop ticks at ``--rate-hz`` like the control loop and times every
 ``on_tick`` fan-out with perf_counter_ns while the sinks' worker threads and
 tasks run; then ``--burst`` ticks are offered back to back (a virtual-clock
-run). Prints median and p99 in µs, the ratio to the baseline, drops, and the
-loop's wake-up lateness (p99) as a first look at jitter. MQTT needs the
+run). Configurations alternate in ``--rounds`` so changing machine load hits
+all of them alike. Prints median and p99 in µs, the ratio to the baseline,
+drops, and the loop's wake-up lateness (median, p99) as a first look at jitter. MQTT needs the
 mosquitto binary (started on 127.0.0.1, free port) and is skipped without it.
 """
 
@@ -85,10 +86,18 @@ async def run_config(make_sinks, ticks: list[TickRecord], events: list[Event], r
     finally:
         for s in reversed(sinks):
             await s.__aexit__(None, None, None)
+    return {"paced": paced, "burst": burst_ns, "late": late, "dropped": dropped}
+
+
+def merge(rounds: list[dict]) -> dict:
+    paced = [x for r in rounds for x in r["paced"]]
+    burst = [x for r in rounds for x in r["burst"]]
+    late = [x for r in rounds for x in r["late"]]
     return {
         "median": statistics.median(paced), "p99": pct(paced, 0.99),
-        "burst_median": statistics.median(burst_ns), "burst_p99": pct(burst_ns, 0.99),
-        "late_p99": pct(late, 0.99), "dropped": dropped,
+        "burst_median": statistics.median(burst), "burst_p99": pct(burst, 0.99),
+        "late_median": statistics.median(late), "late_p99": pct(late, 0.99),
+        "dropped": sum(r["dropped"] for r in rounds),
     }
 
 
@@ -97,6 +106,7 @@ def main() -> None:
     ap.add_argument("--ticks", type=int, default=400, help="paced ticks per configuration")
     ap.add_argument("--rate-hz", type=float, default=50.0)
     ap.add_argument("--burst", type=int, default=5000, help="back-to-back ticks per configuration")
+    ap.add_argument("--rounds", type=int, default=4, help="interleaved rounds (configurations alternate)")
     args = ap.parse_args()
 
     stream = list(synthetic_flight("bench", SyntheticMission(segment_s=max(1.0, args.ticks / 20.0 / 2)), seed=0))
@@ -140,8 +150,15 @@ def main() -> None:
         else:
             configs["runlog + rerun"] = lambda: [runlog(), rerun()]
 
-        results = {name: asyncio.run(run_config(make, ticks, events, args.rate_hz, args.burst))
-                   for name, make in configs.items()}
+        # interleave the configurations in rounds so a change in machine load hits them all alike
+        per_round = max(1, len(ticks) // args.rounds)
+        samples: dict[str, list[dict]] = {name: [] for name in configs}
+        for r in range(args.rounds):
+            block = ticks[r * per_round:(r + 1) * per_round]
+            for name, make in configs.items():
+                samples[name].append(asyncio.run(run_config(make, block, events, args.rate_hz,
+                                                            args.burst // args.rounds)))
+        results = {name: merge(rounds) for name, rounds in samples.items()}
     finally:
         if broker is not None:
             broker.stop()
@@ -149,10 +166,13 @@ def main() -> None:
     print(f"on_tick fan-out cost, {args.ticks} ticks at {args.rate_hz:g} Hz + {args.burst} back-to-back "
           f"(µs; ratio = p99 / baseline p99, same run)")
     print(f"{'config':18s} {'median':>8s} {'p99':>8s} {'ratio':>7s} {'burst med':>10s} {'burst p99':>10s} "
-          f"{'wake late p99':>14s} {'dropped':>8s}")
+          f"{'late med':>9s} {'late p99':>9s} {'ratio':>6s} {'dropped':>8s}")
     for name, r in results.items():
         print(f"{name:18s} {r['median']:8.2f} {r['p99']:8.2f} {r['p99'] / base['p99']:7.1f} "
-              f"{r['burst_median']:10.2f} {r['burst_p99']:10.2f} {r['late_p99']:14.0f} {r['dropped']:8d}")
+              f"{r['burst_median']:10.2f} {r['burst_p99']:10.2f} {r['late_median']:9.0f} {r['late_p99']:9.0f} "
+              f"{r['late_p99'] / base['late_p99']:6.2f} {r['dropped']:8d}")
+    print("late = how long after its due time the loop woke for a tick (µs): a first look at jitter; "
+          "the runtime's own bench measures the real control loop")
 
 
 if __name__ == "__main__":

@@ -129,7 +129,7 @@ class MqttBridge:
             return
         if self._next_tick_t is not None and rec.t < self._next_tick_t - 1e-6 * self._period:
             return  # decimated away (not a drop); the slack absorbs float drift of a t = k*dt grid
-        self._next_tick_t = (self._next_tick_t or rec.t) + self._period
+        self._next_tick_t = (rec.t if self._next_tick_t is None else self._next_tick_t) + self._period
         if self._next_tick_t <= rec.t:  # a gap in ticks: restart the grid at this one
             self._next_tick_t = rec.t + self._period
         if not self.connected:
