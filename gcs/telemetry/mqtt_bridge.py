@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import aiomqtt
-from pydantic import BaseModel, ConfigDict, Field, SecretStr
+from pydantic import AliasChoices, BaseModel, ConfigDict, Field, SecretStr
 
 from gcs.telemetry.base import Event, TickRecord
 from gcs.telemetry.mqtt_schema import (
@@ -44,7 +44,10 @@ CommandCallback = Callable[[str, dict[str, Any]], None]
 class MqttTls(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    ca_certs: Path | None = Field(default=None, description="CA bundle to verify the broker; None = system store")
+    ca_certs: Path | None = Field(
+        default=None, validation_alias=AliasChoices("ca_certs", "ca_file"),
+        description="CA bundle to verify the broker; None = system store (also accepted as ca_file)",
+    )
     certfile: Path | None = Field(default=None, description="client certificate (mutual TLS)")
     keyfile: Path | None = None
     insecure: bool = Field(default=False, description="skip hostname verification (test brokers only)")

@@ -3,7 +3,7 @@
 ``<prefix>/<vehicle>/telemetry``  GCS → bus, decimated ticks          (TelemetryMessage)
 ``<prefix>/<vehicle>/events``     GCS → bus, every mission event      (EventMessage)
 ``<prefix>/<vehicle>/status``     GCS → bus, retained online/offline  (StatusMessage)
-``<prefix>/<vehicle>/cmd``        operator → GCS: abort | land | hold (CommandMessage)
+``<prefix>/<vehicle>/cmd``        operator → GCS: abort | land | hold | resume (CommandMessage)
 ``<prefix>/<vehicle>/ack``        GCS → bus, one reply per command    (AckMessage)
 
 Non-finite floats are sent as ``null`` so any JSON parser can read the payloads.
@@ -21,8 +21,8 @@ from gcs.config import describe_validation_error
 from gcs.telemetry.base import Event, TickRecord
 
 SCHEMA_VERSION = 1
-COMMAND_KINDS = ("abort", "land", "hold")
-CommandKind = Literal["abort", "land", "hold"]
+COMMAND_KINDS = ("abort", "land", "hold", "resume")  # resume ends a hold
+CommandKind = Literal["abort", "land", "hold", "resume"]
 
 _OPEN = ConfigDict(extra="allow")  # consumers must accept fields added later in version 1
 _CLOSED = ConfigDict(extra="forbid")
