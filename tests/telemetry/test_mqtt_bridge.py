@@ -208,6 +208,9 @@ def test_bridge_waits_for_a_late_broker_and_reconnects(tmp_path: Path) -> None:
                          require_connection=False, reconnect_min_s=0.1, reconnect_max_s=0.5)
         async with MqttBridge("v1", s, run_id="late") as bridge:
             assert not bridge.connected
+            rec = next(x for x in synthetic_flight("late") if isinstance(x, TickRecord))
+            bridge.on_tick(rec)  # nobody to send it to: dropped and counted, never queued
+            assert bridge.dropped == 1
             late = await asyncio.to_thread(start_broker, tmp_path / "late", port)
             assert await bridge.wait_connected(WAIT_S)
             # drop the connection under the bridge, restart on the same port: it comes back
