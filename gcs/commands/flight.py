@@ -29,6 +29,38 @@ from gcs.telemetry.base import Event, SinkBase, TelemetrySink, TickRecord
 from gcs.types import Vec3
 
 
+class AdapterEvents:
+    """Adapters report what the vehicle did (link lost, mode changes, ...) here; the run log gets it.
+
+    Built before the sinks exist; ``execute`` points it at them. Events carry
+    the adapter's own clock time, which is the runtime clock.
+    """
+
+    def __init__(self) -> None:
+        self._sinks: list[TelemetrySink] = []
+        self._run_id = ""
+        self._t0 = 0.0
+        self.pending: list[Any] = []
+
+    def attach(self, sinks: list[TelemetrySink], run_id: str, t0: float) -> None:
+        self._sinks, self._run_id, self._t0 = sinks, run_id, t0
+        for ev in self.pending:
+            self(ev)
+        self.pending.clear()
+
+    def __call__(self, ev: Any) -> None:
+        """``ev`` has ``to_event(run_id, t0) -> Event`` (e.g. the MAVSDK adapter's VehicleEvent)."""
+        if not self._sinks:
+            self.pending.append(ev)
+            return
+        record = ev.to_event(self._run_id, self._t0)
+        for s in self._sinks:
+            try:
+                s.on_event(record)
+            except Exception:  # noqa: BLE001 - logging must never take the flight down
+                pass
+
+
 @dataclass
 class FlightSetup:
     """Everything a flight needs, built by the CLI from the user's URLs."""
@@ -45,6 +77,7 @@ class FlightSetup:
     pose_is_vehicle: bool = False  # the vehicle object is also the pose source (entered once)
     meta: dict[str, Any] = field(default_factory=dict)
     world: Any = None  # the simulated world behind a sim/emulated vehicle (gcs.sim.World), if any
+    adapter_events: AdapterEvents = field(default_factory=AdapterEvents)
     extra_sinks: list[Any] = field(default_factory=list)
 
 
@@ -161,6 +194,7 @@ async def execute(setup: FlightSetup, opts: FlightOptions, console: Console | No
             await stack.enter_async_context(svc)
         for s in sinks:
             await stack.enter_async_context(s)
+        setup.adapter_events.attach(sinks, run_id, setup.clock.now())
         await stack.enter_async_context(setup.vehicle)
         if not setup.pose_is_vehicle:
             await stack.enter_async_context(setup.pose)

@@ -7,7 +7,7 @@ from urllib.parse import parse_qs, unquote, urlparse
 
 import typer
 
-from gcs.commands.flight import FlightSetup
+from gcs.commands.flight import AdapterEvents, FlightSetup
 from gcs.mission.model import Mission
 
 
@@ -93,15 +93,25 @@ def build_fly_setup(mission: Mission, vehicle: str, pose: str, seed: int) -> Fli
         return FlightSetup(mission, veh, build_pose(pose), veh.clock if hasattr(veh, "clock") else _wall(),
                            vehicle_name="tello", vehicle_kind="tello")
     if scheme in ("mavlink", "udpin", "udpout", "tcpin", "tcpout", "serial"):
-        from gcs.adapters.mavlink_sitl.client import MavsdkVehicle, MavsdkVehicleConfig
+        from gcs.adapters.mavlink_sitl.client import MavsdkVehicle
         url = vehicle[len("mavlink://"):] if vehicle.startswith("mavlink://") else (
             "udpin://0.0.0.0:14540" if vehicle == "mavlink" else vehicle)
-        veh = MavsdkVehicle(MavsdkVehicleConfig(url=url, takeoff_alt_m=mission.takeoff_height_m))
+        events = AdapterEvents()
+        veh = MavsdkVehicle(_mavsdk_config(mission, url), on_event=events)
         if pose in ("auto", "vehicle"):
             return FlightSetup(mission, veh, veh.pose_source, veh.clock, vehicle_name="px4", vehicle_kind="px4",
-                               pose_is_vehicle=True)
-        return FlightSetup(mission, veh, build_pose(pose), veh.clock, vehicle_name="px4", vehicle_kind="px4")
+                               pose_is_vehicle=True, adapter_events=events)
+        return FlightSetup(mission, veh, build_pose(pose), veh.clock, vehicle_name="px4", vehicle_kind="px4",
+                           adapter_events=events)
     raise typer.BadParameter(f"--vehicle {vehicle!r}: expected tello[://HOST[:PORT]], mavlink[://URL] or sim[:tello|px4]")
+
+
+def _mavsdk_config(mission: Mission, url: str):
+    """The adapter's last-line limits are the mission's own (the loop clamps first)."""
+    from gcs.adapters.mavlink_sitl.client import MavsdkVehicleConfig
+    lim = mission.limits
+    return MavsdkVehicleConfig(url=url, takeoff_alt_m=mission.takeoff_height_m, max_xy_mps=lim.max_xy_speed_mps,
+                               max_z_mps=lim.max_z_speed_mps, max_yaw_rate_radps=lim.max_yaw_rate_radps)
 
 
 def _wall():
@@ -130,14 +140,14 @@ async def build_dry_run_setup(mission: Mission, vehicle: str, seed: int) -> Flig
                            truth=lambda: world.truth().position, services=[emu, vicon], meta={"emulated": True},
                            world=world)
     if vehicle == "px4":
-        from gcs.adapters.mavlink_sitl.client import MavsdkVehicle, MavsdkVehicleConfig
+        from gcs.adapters.mavlink_sitl.client import MavsdkVehicle
         from gcs.adapters.mavlink_sitl.emulator import Px4Emulator, Px4EmulatorConfig
         gcs_port = free_udp_port()
         emu = Px4Emulator(Px4EmulatorConfig(gcs_port=gcs_port, scenario=mission.scenario, seed=seed,
                                             takeoff_alt_m=mission.takeoff_height_m))
-        veh = MavsdkVehicle(MavsdkVehicleConfig(url=f"udpin://127.0.0.1:{gcs_port}",
-                                                takeoff_alt_m=mission.takeoff_height_m))
+        events = AdapterEvents()
+        veh = MavsdkVehicle(_mavsdk_config(mission, f"udpin://127.0.0.1:{gcs_port}"), on_event=events)
         return FlightSetup(mission, veh, veh.pose_source, veh.clock, vehicle_name="px4-emu", vehicle_kind="px4",
                            truth=lambda: emu.world.truth().position, services=[emu], pose_is_vehicle=True,
-                           meta={"emulated": True}, world=emu.world)
+                           meta={"emulated": True}, world=emu.world, adapter_events=events)
     raise typer.BadParameter(f"--vehicle {vehicle!r}: expected tello, px4 or sim")
