@@ -7,7 +7,7 @@ Entity layout (all on the ``flight_time`` timeline, seconds since run start):
     world/vehicle/heading      Arrows3D from the vehicle along its yaw, one per tick
     world/truth                Points3D ground truth, one per tick when the tick has it
     world/reference            Points3D approach reference p_r, one per tick
-    world/trail                LineStrips3D of the last ``trail_len`` positions, one per batch
+    world/trail                LineStrips3D of the last ``trail_len`` positions, every ``trail_period_s`` of flight time
     world/waypoints            Points3D of every waypoint seen so far (labelled), on segment_start
     world/target               Points3D active target, on segment_start
     world/target/radii         Ellipsoids3D spheres of the terminal radii (``radii`` argument), on segment_start
@@ -157,6 +157,7 @@ class RerunSink:
         waypoints: list[tuple[float, float, float]] | None = None,
         grpc_port: int | None = None,
         trail_len: int = 400,
+        trail_period_s: float = 0.5,
         batch_s: float = 0.1,
         queue_size: int = 8192,
         lossless: bool | None = None,
@@ -176,6 +177,7 @@ class RerunSink:
         self._initial_waypoints = list(waypoints or [])
         self.grpc_port = grpc_port
         self.trail_len = trail_len
+        self.trail_period_s = trail_period_s  # a 400-point strip per batch would dominate the file
         self.batch_s = batch_s
         self._queue_size = queue_size
         # a virtual clock outruns any viewer: wait rather than drop (the recording must hold every tick)
@@ -252,6 +254,7 @@ class RerunSink:
             rec.log("world/waypoints", rr.Points3D(self._waypoints, labels=self._waypoint_labels, radii=0.03,
                                                    colors=[200, 200, 200]), static=True)
         self._trail: deque[tuple[float, float, float]] = deque(maxlen=self.trail_len)
+        self._trail_logged_t = -float("inf")
         self._last_mode: str | None = None
         self._thread = threading.Thread(target=self._worker, name="rerun-sink", daemon=True)
         self._thread.start()
@@ -363,8 +366,10 @@ class RerunSink:
                     rec.log("events", rr.TextLog(f"mode {self._last_mode} -> {r.mode} (e_pos {r.e_pos:.3f} m)", level="DEBUG"))
                 self._last_mode = r.mode
         self._trail.extend(map(tuple, pos))  # type: ignore[arg-type]
-        rec.set_time(TIMELINE, duration=float(t[-1]))
-        rec.log("world/trail", rr.LineStrips3D([list(self._trail)], radii=0.01))
+        if t[-1] - self._trail_logged_t >= self.trail_period_s:
+            self._trail_logged_t = float(t[-1])
+            rec.set_time(TIMELINE, duration=float(t[-1]))
+            rec.log("world/trail", rr.LineStrips3D([list(self._trail)], radii=0.01))
         self.ticks_logged += n
 
     def _add_waypoint(self, p: tuple[float, float, float], label: str) -> bool:
