@@ -184,3 +184,29 @@ def test_motioncapture_missing_package_gives_a_clear_error(monkeypatch):
 def test_heading_from_quaternion():
     half = 0.3
     assert heading_from_quaternion(math.cos(half), 0.0, 0.0, math.sin(half)) == pytest.approx(0.6)
+
+
+def test_tello_and_vicon_emulators_share_one_world():
+    from gcs.adapters.tello_udp.client import TelloClientConfig, TelloVehicle
+
+    async def main():
+        async with ViconUdpPoseSource(ViconUdpConfig(host="127.0.0.1", port=0, object_name="tello")) as pose:
+            tello_cfg = TelloEmulatorConfig(command_port=0, takeoff_height_m=0.6, takeoff_spinup_s=0.2, takeoff_settle_s=0.1)
+            async with start_tello_world(tello=tello_cfg, vicon=ViconEmulatorConfig(target_port=pose.port)) as w:
+                cl = TelloVehicle(TelloClientConfig(host="127.0.0.1", command_port=w.tello.command_port,
+                                                    local_host="127.0.0.1", state_host="127.0.0.1", state_port=0))
+                await cl.open()
+                w.tello.state_port = cl.state_port
+                async with cl:
+                    await wait_for(lambda: pose.latest() is not None, what="first pose")
+                    assert pose.latest().position[2] == pytest.approx(0.0, abs=0.005)
+                    await cl.takeoff()
+                    await cl.move("forward", 50)
+                    n = pose.counters["accepted"]
+                    await wait_for(lambda: pose.counters["accepted"] > n + 5, what="fresh poses")
+                    p = pose.latest().position
+                    assert p[2] == pytest.approx(0.6, abs=0.08)  # Vicon sees the flight the Tello emulator flew
+                    assert p[0] == pytest.approx(0.5, abs=0.08)
+                    assert p == pytest.approx(w.world.truth().position, abs=0.01)
+                    await cl.land()
+    run(main())
