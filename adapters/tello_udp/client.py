@@ -585,10 +585,13 @@ class TelloVehicle:
                 plausible=lambda w, s: sign * (_num(s, "h") - _num(w.before, "h")) >= 0.5 * distance_cm,
             )
         else:
+            # the drone's top speed is 1 m/s (`speed` 10..100 cm/s): an `ok` sooner than that is not ours.
+            # (Slow moves may never show as motion in vgx/vgy; the time bound still accepts them.)
+            fastest_s = distance_cm / 100.0 / 1.0
             check = _StateCheck(
                 started=lambda b, s: _speed_dmps(s) - _speed_dmps(b) >= cfg.activity_speed_dmps,
                 done=lambda b, s: _speed_dmps(s) <= 1,
-                plausible=lambda w, s: w.moved,
+                plausible=lambda w, s: w.moved or self.now() - w.t_sent >= fastest_s,
             )
         await self._manoeuvre(f"{verb} {int(distance_cm)}", check)
 
@@ -605,7 +608,8 @@ class TelloVehicle:
         check = _StateCheck(
             started=lambda b, s: turned(b, s) >= min(cfg.activity_yaw_deg, 0.5 * degrees),
             done=lambda b, s: small_or_full or turned(b, s) >= degrees - 5,
-            plausible=lambda w, s: w.moved if small_or_full else turned(w.before, s) >= 0.5 * degrees,
+            plausible=lambda w, s: (w.moved or self.now() - w.t_sent >= degrees / 360.0) if small_or_full
+            else turned(w.before, s) >= 0.5 * degrees,
         )
         await self._manoeuvre(f"{verb} {int(degrees)}", check)
 

@@ -148,6 +148,17 @@ def test_keepalive_when_the_rc_stream_is_off_and_foreign_datagrams_are_ignored()
     run(main())
 
 
+def test_slow_move_that_never_shows_in_vgx_is_accepted_once():
+    async def main():
+        async with rig() as (emu, cl):
+            await cl.takeoff()
+            assert await cl.command("speed 10") == "ok"  # 0.1 m/s: vgx stays at 1 dm/s, below the motion threshold
+            await cl.move("left", 20)
+            assert emu.executed_count("left 20") == 1
+            assert [c.command for c in emu.completed][-1] == "left 20"
+    run(main())
+
+
 def test_emergency_stops_motors_even_during_a_manoeuvre():
     async def main():
         async with rig() as (emu, cl):
