@@ -1,7 +1,8 @@
-"""Run logs survive SIGKILL; a dry-run's rerun recording has one sample per tick."""
+"""Ctrl-C lands and keeps the log; a dry-run's rerun recording has one sample per tick.
+
+(SIGKILL mid-run is covered by tests/report/test_killed_dry_run.py.)"""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -27,49 +28,6 @@ def _events(run_dir: Path) -> list[dict]:
         except json.JSONDecodeError:
             pass  # a line being written
     return out
-
-
-@pytest.mark.sockets
-def test_sigkill_mid_dry_run_leaves_a_log_that_report_still_reads(tmp_path):
-    runs = tmp_path / "runs"
-    proc = subprocess.Popen(GCS + ["dry-run", "stage_b", "--vehicle", "tello", "--repeats", "1", "--quiet",
-                                   "--runs-dir", str(runs)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 120
-        run_dir = None
-        while time.monotonic() < deadline:
-            dirs = list(runs.glob("*")) if runs.exists() else []
-            if dirs:
-                run_dir = dirs[0]
-                if sum(e["kind"] == "segment_end" for e in _events(run_dir)) >= 2:
-                    break
-            if proc.poll() is not None:
-                pytest.fail(f"dry-run ended early: {proc.stderr.read().decode()[-2000:]}")
-            time.sleep(0.2)
-        else:
-            pytest.fail("two segments were not completed in 120 s")
-        time.sleep(1.2)  # at least one flush interval after the second segment
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == -signal.SIGKILL
-    assert not (run_dir / "ticks.parquet").exists()  # it never got to close the log
-
-    run = read_run(run_dir)
-    assert run.meta["mission"] == "stage_b"
-    ended = [e for e in run.events if e["kind"] == "segment_end"]
-    assert len(ended) >= 2 and not any(e["kind"] == "run_end" for e in run.events)
-
-    out = tmp_path / "report"
-    rep = subprocess.run(GCS + ["report", str(run_dir), "--out", str(out)], capture_output=True, text=True, timeout=120)
-    assert rep.returncode == 0, rep.stderr[-2000:]
-    md = (out / "report.md").read_text()
-    assert "Stage B" in md
-    # the table counts exactly the segments that completed before the kill
-    assert f"{sum(e['data']['reached'] for e in ended)}/{len(ended)}" in md
-    assert list(out.glob("*.png"))
 
 
 def test_dry_run_rerun_recording_has_the_entities_and_one_sample_per_tick(tmp_path):
