@@ -25,9 +25,7 @@ import multiprocessing as mp
 import os
 import shutil
 import socket
-import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path

@@ -1,7 +1,6 @@
 """`gcs bench` end to end on a tiny grid, its error path, and determinism across workers."""
 
 import json
-from pathlib import Path
 
 import pytest
 import typer

@@ -3,7 +3,6 @@ import math
 
 import pytest
 
-from gcs.mission.model import load_mission
 from gcs.types import BodyVelocityCommand
 
 
