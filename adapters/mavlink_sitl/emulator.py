@@ -59,6 +59,7 @@ from gcs.adapters.mavlink_sitl import frames
 from gcs.adapters.mavlink_sitl.px4_modes import Px4Mode
 from gcs.sim import FlightState, World, load_plant_preset
 from gcs.types import BodyVelocityCommand
+from gcs.runtime.udp import DatagramEndpoint, counting_errors
 
 SYSTEM_ID = 1
 COMPONENT_ID = 1
@@ -173,17 +174,6 @@ class _Stream:
     next_t: float = 0.0
 
 
-class _Protocol(asyncio.DatagramProtocol):
-    def __init__(self, owner: "Px4Emulator") -> None:
-        self.owner = owner
-
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self.owner._on_datagram(data, addr)
-
-    def error_received(self, exc: Exception) -> None:  # ICMP unreachable while the GCS is not up yet
-        self.owner.counters["socket_errors"] += 1
-
-
 class Px4Emulator:
     """``async with Px4Emulator(cfg) as emu:`` binds, starts telemetry and physics; exit stops both.
 
@@ -257,7 +247,7 @@ class Px4Emulator:
         loop = asyncio.get_running_loop()
         self._loop = loop
         self._transport, _ = await loop.create_datagram_endpoint(
-            lambda: _Protocol(self), local_addr=(self.config.bind_host, self.config.bind_port)
+            lambda: DatagramEndpoint(self._on_datagram, counting_errors(self.counters)), local_addr=(self.config.bind_host, self.config.bind_port)
         )
         self._t0 = loop.time() - self.world.t
         self._log("started", port=self.port, gcs=f"{self._gcs_addr[0]}:{self._gcs_addr[1]}",

@@ -55,6 +55,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gcs.adapters.tello_udp import protocol as P
 from gcs.runtime.interfaces import VehicleError, VehicleStatus
 from gcs.types import BodyVelocityCommand
+from gcs.runtime.udp import DatagramEndpoint, counting_errors
 
 
 class _Clock(Protocol):
@@ -127,25 +128,6 @@ class _StateCheck:
     started: Callable[[StateDict, StateDict], bool]
     done: Callable[[StateDict, StateDict], bool]
     plausible: Callable[[_Watch, StateDict], bool]
-
-
-class _CommandEndpoint(asyncio.DatagramProtocol):
-    def __init__(self, owner: "TelloVehicle") -> None:
-        self.owner = owner
-
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self.owner._on_reply(data, addr)
-
-    def error_received(self, exc: Exception) -> None:
-        self.owner.counters["socket_errors"] += 1
-
-
-class _StateEndpoint(asyncio.DatagramProtocol):
-    def __init__(self, owner: "TelloVehicle") -> None:
-        self.owner = owner
-
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self.owner._on_state(data)
 
 
 class TelloVehicle:
@@ -224,13 +206,13 @@ class TelloVehicle:
             raise VehicleError(f"Tello {self.name}: cannot resolve drone host {cfg.host!r}: {exc}") from None
         try:
             self._cmd_transport, _ = await loop.create_datagram_endpoint(
-                lambda: _CommandEndpoint(self), local_addr=(cfg.local_host, cfg.local_port)
+                lambda: DatagramEndpoint(self._on_reply, counting_errors(self.counters)), local_addr=(cfg.local_host, cfg.local_port)
             )
         except OSError as exc:
             raise VehicleError(f"Tello {self.name}: cannot bind the command socket {cfg.local_host}:{cfg.local_port}: {exc}") from None
         try:
             self._state_transport, _ = await loop.create_datagram_endpoint(
-                lambda: _StateEndpoint(self), local_addr=(cfg.state_host, cfg.state_port)
+                lambda: DatagramEndpoint(lambda data, addr: self._on_state(data)), local_addr=(cfg.state_host, cfg.state_port)
             )
         except OSError as exc:
             self._cmd_transport.close()

@@ -47,6 +47,7 @@ from gcs.adapters.tello_udp import protocol as P
 from gcs.sim import FlightState, World, load_plant_preset
 from gcs.sim.plant import wrap_angle
 from gcs.types import BodyVelocityCommand
+from gcs.runtime.udp import DatagramEndpoint, counting_errors
 
 if TYPE_CHECKING:
     from gcs.adapters.vicon_stream.emulator import ViconEmulator, ViconEmulatorConfig
@@ -114,17 +115,6 @@ class Executed:
     command: str
 
 
-class _Endpoint(asyncio.DatagramProtocol):
-    def __init__(self, owner: "TelloEmulator") -> None:
-        self.owner = owner
-
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self.owner._on_datagram(data, addr)
-
-    def error_received(self, exc: Exception) -> None:
-        self.owner.counters["socket_errors"] += 1
-
-
 def make_tello_world(scenario: str = "none", seed: int = 0, preset: str = "tello") -> World:
     return World(load_plant_preset(preset), scenario, seed)
 
@@ -190,7 +180,7 @@ class TelloEmulator:
         loop = asyncio.get_running_loop()
         self._t0 = loop.time() - self.world.t
         self._transport, _ = await loop.create_datagram_endpoint(
-            lambda: _Endpoint(self), local_addr=(self.config.host, self.config.command_port)
+            lambda: DatagramEndpoint(self._on_datagram, counting_errors(self.counters)), local_addr=(self.config.host, self.config.command_port)
         )
         # state leaves from its own socket, as the drone's does (source port is not 8889)
         self._state_transport, _ = await loop.create_datagram_endpoint(

@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gcs.adapters.vicon_stream import protocol as V
 from gcs.runtime.interfaces import PoseCallback, PoseSample
 from gcs.types import Vec3
+from gcs.runtime.udp import DatagramEndpoint
 
 DEFAULT_PORT = 51001
 
@@ -114,49 +115,14 @@ class _FrameTracker:
         return self.age(now) > self.stale_after_s
 
 
-class _ViconEndpoint(asyncio.DatagramProtocol):
-    def __init__(self, owner: "ViconUdpPoseSource") -> None:
-        self.owner = owner
+class _TrackedSource:
+    """The PoseSource face shared by both Vicon sources: everything reads the frame tracker."""
 
-    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
-        self.owner._on_packet(data)
+    _tracker: _FrameTracker
 
-    def error_received(self, exc: Exception) -> None:
-        self.owner._tracker.last_error = f"socket error: {exc!r}"
+    def now(self) -> float:  # overridden by sources that own a clock
+        raise NotImplementedError
 
-
-class ViconUdpPoseSource:
-    """Vicon Tracker UDP object stream → PoseSample (world frame, m, rad)."""
-
-    def __init__(self, config: ViconUdpConfig, *, clock: _Clock | None = None, name: str = "vicon-udp") -> None:
-        self.config = config
-        self.name = name
-        self._clock = clock
-        self._tracker = _FrameTracker(config.object_name, config.stale_after_s, config.restart_frames)
-        self._transport: asyncio.DatagramTransport | None = None
-
-    def now(self) -> float:
-        return self._clock.now() if self._clock is not None else asyncio.get_running_loop().time()
-
-    @property
-    def port(self) -> int:
-        if self._transport is None:
-            raise RuntimeError("ViconUdpPoseSource is not started")
-        return self._transport.get_extra_info("sockname")[1]
-
-    async def __aenter__(self) -> "ViconUdpPoseSource":
-        loop = asyncio.get_running_loop()
-        self._transport, _ = await loop.create_datagram_endpoint(
-            lambda: _ViconEndpoint(self), local_addr=(self.config.host, self.config.port)
-        )
-        return self
-
-    async def __aexit__(self, *exc: object) -> None:
-        if self._transport is not None:
-            self._transport.close()
-            self._transport = None
-
-    # PoseSource
     def latest(self) -> PoseSample | None:
         return self._tracker.latest
 
@@ -180,6 +146,41 @@ class ViconUdpPoseSource:
 
     def is_stale(self, now: float | None = None) -> bool:
         return self._tracker.is_stale(self.now() if now is None else now)
+
+
+class ViconUdpPoseSource(_TrackedSource):
+    """Vicon Tracker UDP object stream → PoseSample (world frame, m, rad)."""
+
+    def __init__(self, config: ViconUdpConfig, *, clock: _Clock | None = None, name: str = "vicon-udp") -> None:
+        self.config = config
+        self.name = name
+        self._clock = clock
+        self._tracker = _FrameTracker(config.object_name, config.stale_after_s, config.restart_frames)
+        self._transport: asyncio.DatagramTransport | None = None
+
+    def now(self) -> float:
+        return self._clock.now() if self._clock is not None else asyncio.get_running_loop().time()
+
+    @property
+    def port(self) -> int:
+        if self._transport is None:
+            raise RuntimeError("ViconUdpPoseSource is not started")
+        return self._transport.get_extra_info("sockname")[1]
+
+    async def __aenter__(self) -> "ViconUdpPoseSource":
+        loop = asyncio.get_running_loop()
+        self._transport, _ = await loop.create_datagram_endpoint(
+            lambda: DatagramEndpoint(lambda data, addr: self._on_packet(data), self._on_socket_error), local_addr=(self.config.host, self.config.port)
+        )
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    def _on_socket_error(self, exc: Exception) -> None:
+        self._tracker.last_error = f"socket error: {exc!r}"
 
     def _on_packet(self, data: bytes) -> None:
         tr = self._tracker
@@ -229,7 +230,7 @@ def _import_motioncapture() -> Any:
     return motioncapture
 
 
-class MotionCapturePoseSource:
+class MotionCapturePoseSource(_TrackedSource):
     """Pose from a ``motioncapture`` backend (Vicon DataStream SDK, ...).
 
     The package's API blocks (``waitForNextFrame``), so a daemon thread reads
@@ -272,30 +273,6 @@ class MotionCapturePoseSource:
             await asyncio.to_thread(self._thread.join, 2.0)
             self._thread = None
         self._mc = None
-
-    def latest(self) -> PoseSample | None:
-        return self._tracker.latest
-
-    def subscribe(self, callback: PoseCallback) -> None:
-        self._tracker.subscribers.append(callback)
-
-    @property
-    def counters(self) -> dict[str, int]:
-        return dict(self._tracker.counters)
-
-    @property
-    def occluded(self) -> bool:
-        return self._tracker.occluded
-
-    @property
-    def last_error(self) -> str | None:
-        return self._tracker.last_error
-
-    def age(self, now: float | None = None) -> float:
-        return self._tracker.age(self.now() if now is None else now)
-
-    def is_stale(self, now: float | None = None) -> bool:
-        return self._tracker.is_stale(self.now() if now is None else now)
 
     def _reader(self) -> None:
         frame = 0
