@@ -131,6 +131,24 @@ def one_run(rate_hz: float, hold_s: float, sinks_on: bool, mqtt_port: int | None
     return {"jitter": lat, "compute": comp, "pose_to_send": p2s, "overruns": st.overruns, "ticks": st.ticks}
 
 
+def bare_loop(rate_hz: float, seconds: float) -> list[float]:
+    """The machine's own floor: the same WallClock tick with no I/O, no controller, no sockets."""
+    from gcs.runtime.clock import WallClock
+
+    async def main():
+        clock, lat = WallClock(), []
+        t = clock.now()
+        for _ in range(int(rate_hz * seconds)):
+            t += 1.0 / rate_hz
+            await clock.sleep_until(t)
+            now = clock.now()
+            lat.append(now - t)
+            if now > t + 1.0 / rate_hz:
+                t = now
+        return lat
+    return asyncio.run(main())
+
+
 async def _without_sinks(main):
     """All sinks off: patch the flight composition to use none but the results recorder."""
     import gcs.commands.flight as flight
@@ -176,6 +194,11 @@ def main() -> None:
                               f"{pct(r['pose_to_send'], .5)*1e3:12.3f} /{pct(r['pose_to_send'], .99)*1e3:7.3f} "
                               f"{r['overruns']:5d}", flush=True)
                 off, on = agg[False], agg[True]
+                bare = bare_loop(rate, args.hold_s)
+                print(f"{rate:5.0f}  bare {len(bare):6d} {pct(bare, .5)*1e3:9.3f} /{pct(bare, .99)*1e3:7.3f}"
+                      "   (same tick, no I/O: this machine's floor)", flush=True)
+                print(f"{rate:5.0f} Hz jitter p99 vs the bare loop: sinks off {pct(off['jitter'], .99)/pct(bare, .99):.2f}x, "
+                      f"sinks on {pct(on['jitter'], .99)/pct(bare, .99):.2f}x", flush=True)
                 print(f"{rate:5.0f} Hz pooled: jitter p99 off {pct(off['jitter'], .99)*1e3:.3f} ms, "
                       f"on {pct(on['jitter'], .99)*1e3:.3f} ms (on/off {pct(on['jitter'], .99)/pct(off['jitter'], .99):.2f}); "
                       f"pose->send p99 off {pct(off['pose_to_send'], .99)*1e3:.3f} ms, on {pct(on['pose_to_send'], .99)*1e3:.3f} ms "

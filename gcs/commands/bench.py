@@ -44,7 +44,7 @@ def _names(text: str, what: str, known: tuple[str, ...]) -> list[str]:
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise typer.BadParameter(f"--{what}: give at least one name (known: {', '.join(known)})")
-    unknown = [n for n in names if n not in known]
+    unknown = [n for n in names if n.partition(":")[0] not in known]
     if unknown:
         raise typer.BadParameter(f"--{what}: unknown {', '.join(map(repr, unknown))} (known: {', '.join(known)})")
     if len(set(names)) != len(names):
@@ -53,7 +53,9 @@ def _names(text: str, what: str, known: tuple[str, ...]) -> list[str]:
 
 
 def bench(
-    controllers: str = typer.Option(DEFAULT_CONTROLLERS, "--controllers", help="comma-separated controller names"),
+    controllers: str = typer.Option(DEFAULT_CONTROLLERS, "--controllers",
+                                    help="comma-separated controller names, each optionally NAME:PRESET "
+                                         "(e.g. compact:compact_tight_tello)"),
     scenarios: str = typer.Option(DEFAULT_SCENARIOS, "--scenarios", help="comma-separated disturbance scenarios"),
     seeds: int = typer.Option(10, "--seeds", help="trials per controller and scenario (seeds first-seed, +1, ...)"),
     first_seed: int = typer.Option(0, "--first-seed", help="seed of the first trial"),
@@ -111,14 +113,15 @@ def _plan(
     proto = load_protocol(protocol)
     segment_length_s(proto)
     targets_list = load_targets(targets)
-    if bias_map is not None and not any(c.endswith("+map") for c in ctrl):
+    if bias_map is not None and not any(c.partition(":")[0].endswith("+map") for c in ctrl):
         raise typer.BadParameter("--bias-map is only used by the 'layered+map' controller; add it to --controllers")
     specs = make_specs(ctrl, scen, range(first_seed, first_seed + seeds), targets_list, proto, plant=plant,
                        bias_map=bias_map)
     factory = controller_factory(specs[0].factory)
     # a missing preset or bias map fails here, before any trial runs
     for spec in {s.controller: s for s in specs}.values():
-        factory(spec.controller, spec.controller_preset, plant, **({"bias_map": spec.bias_map} if spec.bias_map else {}))
+        factory(spec.controller.partition(":")[0], spec.controller_preset, plant,
+                **({"bias_map": spec.bias_map} if spec.bias_map else {}))
     return specs
 
 

@@ -86,7 +86,8 @@ def run_spec(spec: TrialSpec) -> TrialResult:
     from gcs.sim import load_plant_preset, run_trial
 
     extra = {"bias_map": spec.bias_map} if spec.bias_map is not None else {}
-    controller = controller_factory(spec.factory)(spec.controller, spec.controller_preset, spec.plant, **extra)
+    controller = controller_factory(spec.factory)(spec.controller.partition(":")[0], spec.controller_preset,
+                                                  spec.plant, **extra)
     trace = run_trial(
         controller, load_plant_preset(spec.plant), spec.scenario, spec.targets, spec.seed,
         dt=spec.dt_s, segment_s=segment_length_s(spec.protocol), record_extras=False,
@@ -110,11 +111,14 @@ def make_specs(
 ) -> list[TrialSpec]:
     """The full grid, controller-major; trial numbers count seeds within a (controller, scenario).
 
-    ``bias_map`` goes only to the benchmark-only map controllers (names ending in ``+map``).
+    A controller may name its preset as ``name:preset`` (e.g. ``compact:compact_tight_tello``);
+    the whole string labels its results. ``bias_map`` goes only to the benchmark-only map
+    controllers (names ending in ``+map``).
     """
     return [
         TrialSpec(c, s, seed, tuple(targets), protocol, plant=plant, trial=i, dt_s=dt_s, factory=factory,
-                  bias_map=str(bias_map) if bias_map is not None and c.endswith("+map") else None)
+                  controller_preset=c.partition(":")[2] or None,
+                  bias_map=str(bias_map) if bias_map is not None and c.partition(":")[0].endswith("+map") else None)
         for c in controllers
         for s in scenarios
         for i, seed in enumerate(seeds)

@@ -144,3 +144,15 @@ def test_a_failing_trial_in_a_worker_raises_in_the_caller(files):
         run_benchmark(good + bad, workers=2)
     # more workers than trials is fine
     assert len(run_benchmark(good[:1], workers=4)) == 1
+
+
+def test_a_named_preset_runs_as_its_own_row(files):
+    proto_path, targets_path = files
+    targets = load_targets(targets_path)
+    proto = load_protocol(proto_path)
+    specs = make_specs(["compact", "compact:compact_tight_tello"], ["none"], [0], targets, proto)
+    assert [s.controller_preset for s in specs] == [None, "compact_tight_tello"]
+    default, tight = run_benchmark(specs)
+    assert (default.controller, tight.controller) == ("compact", "compact:compact_tight_tello")
+    # a different preset really flies differently
+    assert default.segments[0].time_to_reach_s != tight.segments[0].time_to_reach_s
