@@ -51,7 +51,19 @@ class _Echo(asyncio.DatagramProtocol):
 
 async def main(seconds: float) -> None:
     loop = asyncio.get_running_loop()
-    async with TelloEmulator(config=TelloEmulatorConfig(command_port=0, takeoff_height_m=0.5, takeoff_settle_s=0.1)) as emu:
+    emu = TelloEmulator(config=TelloEmulatorConfig(command_port=0, takeoff_height_m=0.5, takeoff_settle_s=0.1))
+    # tap the emulator's receive path before its socket is bound (the endpoint keeps the callable)
+    arrivals: list[float] = []
+    tapping = False
+    orig = emu._on_datagram
+
+    def tap(data: bytes, addr) -> None:  # type: ignore[no-untyped-def]
+        if tapping and data.startswith(b"rc "):
+            arrivals.append(loop.time())
+        orig(data, addr)
+
+    emu._on_datagram = tap  # type: ignore[method-assign]
+    async with emu:
         cl = TelloVehicle(TelloClientConfig(host="127.0.0.1", command_port=emu.command_port, local_host="127.0.0.1",
                                             state_host="127.0.0.1", state_port=0))
         await cl.open()
@@ -73,15 +85,7 @@ async def main(seconds: float) -> None:
 
             # rc stream timing at the receiver, while flying
             await cl.takeoff()
-            arrivals: list[float] = []
-            orig = emu._on_datagram
-
-            def tap(data: bytes, addr) -> None:  # type: ignore[no-untyped-def]
-                if data.startswith(b"rc "):
-                    arrivals.append(loop.time())
-                orig(data, addr)
-
-            emu._on_datagram = tap  # type: ignore[method-assign]
+            tapping = True
             cl.send_velocity(BodyVelocityCommand(0.0, 0.0, 0.0, 0.0))
             baseline_task = asyncio.create_task(sleep_loop_baseline(cl.config.rc_rate_hz, seconds))
             end = loop.time() + seconds
