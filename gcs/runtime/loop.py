@@ -87,6 +87,13 @@ def wrap(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
+def target_errors(position: Vec3, yaw: float, target: Target) -> tuple[float, float]:
+    """(e_p, e_psi) of eq. (7): distance to the target (m) and wrapped heading error (rad)."""
+    tp = target.position
+    e_pos = math.sqrt((position[0] - tp[0]) ** 2 + (position[1] - tp[1]) ** 2 + (position[2] - tp[2]) ** 2)
+    return e_pos, abs(wrap(yaw - target.yaw))
+
+
 class ControlLoop:
     def __init__(
         self,
@@ -185,7 +192,12 @@ class ControlLoop:
                 elif now - self._stale_since > m.safety.stale_land_s:
                     raise AbortFlight(f"pose stale for {now - self._stale_since:.2f} s (safety.stale_land_s={m.safety.stale_land_s})")
                 resume_reset = True
-                self._record(now, ids, sample, None, target, BodyVelocityCommand.zero(), "HOLD", age, pose_ok, controller)
+                if sample is not None:
+                    pos, yaw, vel = sample.position, sample.yaw, (0.0, 0.0, 0.0)
+                else:
+                    pos, yaw, vel = (math.nan, math.nan, math.nan), math.nan, (0.0, 0.0, 0.0)
+                self._record(now, ids, pos, yaw, vel, target_errors(pos, yaw, target), target,
+                             BodyVelocityCommand.zero(), "HOLD", age, pose_ok, controller)
                 continue
             if self._stale_since is not None:
                 tel.event(now, "pose_recovered", stale_s=now - self._stale_since)
@@ -207,11 +219,9 @@ class ControlLoop:
             t_sent = self._perf()
             st.compute_s.append(t_sent - tick_perf)
             st.pose_to_send_s.append((now - sample.t_arrival) + (t_sent - tick_perf))
-            self._record(now, ids, sample, obs, target, cmd, mode, age, pose_ok, controller)
-
-            p, tp = obs.position, target.position
-            e_pos = math.sqrt((p[0] - tp[0]) ** 2 + (p[1] - tp[1]) ** 2 + (p[2] - tp[2]) ** 2)
-            e_yaw = abs(wrap(obs.yaw - target.yaw))
+            e_pos, e_yaw = errors = target_errors(obs.position, obs.yaw, target)
+            self._record(now, ids, obs.position, obs.yaw, obs.velocity, errors, target, cmd, mode, age, pose_ok,
+                         controller)
             if e_pos <= tol and reach_time is None:
                 reach_time = elapsed
             if completion.advance == "fixed":
@@ -228,26 +238,18 @@ class ControlLoop:
             if elapsed >= completion.timeout_s:
                 return SegmentOutcome(reach_time is not None, reach_time, elapsed, "timeout", e_pos)
 
-    def _record(self, now: float, ids: SegmentIds, sample: PoseSample | None, obs: Observation | None,
+    def _record(self, now: float, ids: SegmentIds, pos: Vec3, yaw: float, vel: Vec3, errors: tuple[float, float],
                 target: Target, cmd: BodyVelocityCommand, mode: str, age: float, pose_ok: bool,
                 controller: Controller) -> None:
         if not self.telemetry.sinks:
             return
         cs = controller.state
-        if obs is not None:
-            pos, yaw, vel = obs.position, obs.yaw, obs.velocity
-        elif sample is not None:
-            pos, yaw, vel = sample.position, sample.yaw, (0.0, 0.0, 0.0)
-        else:
-            pos, yaw, vel = (math.nan, math.nan, math.nan), math.nan, (0.0, 0.0, 0.0)
-        tp = target.position
-        e_pos = math.sqrt(sum((pos[k] - tp[k]) ** 2 for k in range(3)))
         self.telemetry.tick(TickRecord(
             t=now - self.telemetry.t0, run_id=self.telemetry.run_id, vehicle=self.vehicle_name,
             controller=ids.controller, trial=ids.trial, waypoint=ids.waypoint, segment=ids.segment,
-            position=pos, yaw=yaw, velocity=vel, target=tp, target_yaw=target.yaw,
+            position=pos, yaw=yaw, velocity=vel, target=target.position, target_yaw=target.yaw,
             reference=cs.reference, command=(cmd.vx, cmd.vy, cmd.vz, cmd.yaw_rate), mode=mode,
-            fade=cs.fade, bias=cs.bias, e_pos=e_pos, e_yaw=abs(wrap(yaw - target.yaw)),
+            fade=cs.fade, bias=cs.bias, e_pos=errors[0], e_yaw=errors[1],
             pose_age=age if math.isfinite(age) else -1.0, link_ok=self._link_ok, pose_ok=pose_ok,
             true_position=self._truth() if self._truth is not None else None,
         ))
