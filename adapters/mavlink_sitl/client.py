@@ -41,6 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gcs.adapters.mavlink_sitl import frames
 from gcs.runtime.clock import Clock, WallClock
 from gcs.runtime.interfaces import PoseCallback, PoseSample, VehicleError, VehicleStatus
+from gcs.runtime.tasks import cancel_and_wait
 from gcs.telemetry.base import Event
 from gcs.types import BodyVelocityCommand
 
@@ -243,14 +244,7 @@ class MavsdkVehicle:
             ) from None
 
     async def __aexit__(self, *exc: object) -> None:
-        tasks = ([self._sender] if self._sender else []) + self._tasks
-        for task in tasks:
-            task.cancel()
-        for task in tasks:
-            try:
-                await task
-            except (asyncio.CancelledError, Exception):
-                pass
+        await cancel_and_wait([self._sender, *self._tasks])
         self._sender = None
         self._tasks.clear()
         for plugin in (self._offboard, self._action, self._telemetry):
@@ -368,12 +362,7 @@ class MavsdkVehicle:
 
     async def _stop_sender(self) -> None:
         task, self._sender = self._sender, None
-        if task is not None:
-            task.cancel()
-            try:
-                await task
-            except (asyncio.CancelledError, Exception):
-                pass
+        await cancel_and_wait([task])
 
     async def _stream_setpoints(self) -> None:
         """Send the latest command when it changes (at most every half period) and at least every period."""

@@ -57,9 +57,10 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gcs.adapters.mavlink_sitl import frames
 from gcs.adapters.mavlink_sitl.px4_modes import Px4Mode
+from gcs.runtime.tasks import cancel_and_wait
+from gcs.runtime.udp import DatagramEndpoint, counting_errors
 from gcs.sim import FlightState, World, load_plant_preset
 from gcs.types import BodyVelocityCommand
-from gcs.runtime.udp import DatagramEndpoint, counting_errors
 
 SYSTEM_ID = 1
 COMPONENT_ID = 1
@@ -255,13 +256,8 @@ class Px4Emulator:
         self._task = asyncio.create_task(self._run(), name="px4-emulator")
 
     async def stop(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            try:
-                await self._task
-            except asyncio.CancelledError:
-                pass
-            self._task = None
+        await cancel_and_wait([self._task])
+        self._task = None
         if self._transport is not None:
             self._transport.close()
             self._transport = None

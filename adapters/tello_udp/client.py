@@ -54,8 +54,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gcs.adapters.tello_udp import protocol as P
 from gcs.runtime.interfaces import VehicleError, VehicleStatus
-from gcs.types import BodyVelocityCommand
+from gcs.runtime.tasks import cancel_and_wait
 from gcs.runtime.udp import DatagramEndpoint, counting_errors
+from gcs.types import BodyVelocityCommand
 
 
 class _Clock(Protocol):
@@ -242,13 +243,7 @@ class TelloVehicle:
 
     async def close(self) -> None:
         self._rc_enabled = False
-        for task in self._tasks:
-            task.cancel()
-        for task in self._tasks:
-            try:
-                await task
-            except asyncio.CancelledError:
-                pass
+        await cancel_and_wait(self._tasks)
         self._tasks = []
         if self._attempt is not None and not self._attempt.future.done():
             self._attempt.future.cancel()

@@ -44,10 +44,11 @@ from typing import TYPE_CHECKING, AsyncIterator
 from pydantic import BaseModel, ConfigDict, Field
 
 from gcs.adapters.tello_udp import protocol as P
+from gcs.runtime.tasks import cancel_and_wait
+from gcs.runtime.udp import DatagramEndpoint, counting_errors
 from gcs.sim import FlightState, World, load_plant_preset
 from gcs.sim.plant import wrap_angle
 from gcs.types import BodyVelocityCommand
-from gcs.runtime.udp import DatagramEndpoint, counting_errors
 
 if TYPE_CHECKING:
     from gcs.adapters.vicon_stream.emulator import ViconEmulator, ViconEmulatorConfig
@@ -190,13 +191,7 @@ class TelloEmulator:
         return self
 
     async def __aexit__(self, *exc: object) -> None:
-        for task in self._tasks:
-            task.cancel()
-        for task in self._tasks:
-            try:
-                await task
-            except asyncio.CancelledError:
-                pass
+        await cancel_and_wait(self._tasks)
         self._tasks = []
         for tr in (self._transport, self._state_transport):
             if tr is not None:

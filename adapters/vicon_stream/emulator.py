@@ -21,6 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from gcs.adapters.vicon_stream import protocol as V
 from gcs.adapters.vicon_stream.client import DEFAULT_PORT
+from gcs.runtime.tasks import cancel_and_wait
 from gcs.sim import World
 
 
@@ -105,13 +106,8 @@ class ViconEmulator:
         return self
 
     async def __aexit__(self, *exc: object) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            try:
-                await self._task
-            except asyncio.CancelledError:
-                pass
-            self._task = None
+        await cancel_and_wait([self._task])
+        self._task = None
         if self._transport is not None:
             self._transport.close()
             self._transport = None

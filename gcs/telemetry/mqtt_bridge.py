@@ -25,6 +25,7 @@ from typing import Any
 import aiomqtt
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field, SecretStr
 
+from gcs.runtime.tasks import cancel_and_wait
 from gcs.telemetry.base import Event, TickRecord
 from gcs.telemetry.mqtt_schema import (
     CommandError,
@@ -326,10 +327,6 @@ class MqttBridge:
             # a connected bridge flushes its queue and says offline; give it a moment, then cut
             await asyncio.wait_for(asyncio.shield(task), timeout=2.0)
         except asyncio.TimeoutError:
-            task.cancel()
-            try:
-                await task
-            except (asyncio.CancelledError, Exception):
-                pass
+            await cancel_and_wait([task])
         except Exception:
             pass
