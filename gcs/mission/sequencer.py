@@ -176,16 +176,11 @@ async def _land(vehicle: Vehicle, clock: Clock, tel: Telemetry, result: MissionR
         tel.event(clock.now(), "hold_failed", error=f"{type(exc).__name__}: {exc}")
     tel.event(clock.now(), "land")
     try:
-        await asyncio.wait_for(vehicle.land(), timeout=timeout_s) if not _virtual(clock) else await vehicle.land()
+        await asyncio.wait_for(vehicle.land(), timeout=timeout_s)
         result.landed = True
         tel.event(clock.now(), "landed")
     except Exception as exc:  # noqa: BLE001
         tel.event(clock.now(), "land_failed", error=f"{type(exc).__name__}: {exc}")
-
-
-def _virtual(clock: Clock) -> bool:
-    from gcs.runtime.clock import VirtualClock
-    return isinstance(clock, VirtualClock)
 
 
 __all__ = ["run_mission", "MissionResult", "SegmentResult", "PreflightError"]
