@@ -108,7 +108,7 @@ class LiveStatus(SinkBase):
         if ev.kind == "segment_end":
             self.done += 1
             self.reached += bool(ev.data.get("reached"))
-        if ev.kind not in ("segment_start", "segment_end", "trial_start", "trial_end"):
+        if ev.kind in ("stale_pose", "pose_recovered", "abort", "land", "landed", "land_failed"):
             self.last_event = ev.kind + (f": {ev.data['reason']}" if "reason" in ev.data else "")
 
     def line(self) -> str:
