@@ -119,23 +119,34 @@ def _table_inputs(g: Group, builders) -> list[tuple[Callable[..., Table], str, l
     return out
 
 
+# Strict/Grace judge a protocol-fixed window of a fixed-length segment (Phase II); Stage A/B
+# segments end once the vehicle has held, so those columns would only ever say "window not covered".
+_HOLD_ADVANCED = ("stage_a", "stage_b")
+
+
 def segment_table(group: Group) -> Table:
     """One row per completed segment: what the eval layer said about it."""
+    judged = group.kind not in _HOLD_ADVANCED
     columns = [
         "Run", "Controller", "Trial", "Block", "Waypoint", "Reached", "Reach time [s]", "Terminal pos err [m]",
-        "Terminal yaw err [rad]", "Overshoot [m]", "Hold RMS [m/s]", "Strict", "Grace", "Failure",
-    ]
+        "Terminal yaw err [rad]", "Overshoot [m]", "Hold RMS [m/s]",
+    ] + (["Strict", "Grace", "Failure"] if judged else [])
     rows = []
     for f in group.flown:
         for s in f.result.segments:
-            rows.append([
+            row = [
                 f.run_id, f.result.controller, f.result.trial, f.block_label or "–", s.label or str(s.index),
                 "yes" if s.reached else "no", s.time_to_reach_s, s.terminal_position_error_m,
                 s.terminal_yaw_error_rad, s.overshoot_m, s.hold_rms_speed_mps,
-                "pass" if s.strict else "fail", "pass" if s.grace else "fail", s.failure or "–",
-            ])
-    return Table(f"Per waypoint ({group.kind}, protocol {group.protocol.name})", columns, rows,
-                 [f"only segments with a logged segment_end; protocol {group.protocol.name}"],
+            ]
+            if judged:
+                row += ["pass" if s.strict else "fail", "pass" if s.grace else "fail", s.failure or "–"]
+            rows.append(row)
+    notes = [f"only segments with a logged segment_end; protocol {group.protocol.name}"]
+    if not judged:
+        notes.append("Strict/Grace omitted: they judge a fixed window of fixed-length segments (Phase II); "
+                     "these segments end once the hold is met")
+    return Table(f"Per waypoint ({group.kind}, protocol {group.protocol.name})", columns, rows, notes,
                  {"Reach time [s]": 2})
 
 
