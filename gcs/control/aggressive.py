@@ -9,10 +9,11 @@ a steady offset (d / Kp) under a persistent disturbance.
 
 from __future__ import annotations
 
-from gcs.control.frames import world_to_body, wrap_angle
+from gcs.control.frames import world_to_body
+from gcs.control.goal import Goal, heading_rate
 from gcs.control.params import AggressiveParams
-from gcs.control.saturation import bound_angle, bound_inputs, bound_position, saturate_velocity
-from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target, Vec3
+from gcs.control.saturation import bound_inputs, saturate_velocity
+from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target
 
 
 class AggressiveController:
@@ -23,20 +24,16 @@ class AggressiveController:
         self._kp, self._kd = p.kp_per_s, p.kd
         self._vxy, self._vz, self._rmax = p.v_max_xy_mps, p.v_max_z_mps, p.yaw_rate_max_radps
         self._kyaw, self._kdyaw = p.kp_yaw_per_s, p.kd_yaw
-        self._target_raw: Vec3 | None = None
-        self._goal: Vec3 | None = None
-        self._goal_yaw = 0.0
+        self._goal = Goal()
 
     def reset(self, obs: Observation, target: Target) -> None:
-        self._target_raw = target.position
-        self._goal = bound_position(target.position)
-        self._goal_yaw = bound_angle(target.yaw)
+        self._goal.set(target)
 
     def step(self, obs: Observation, target: Target, dt: float) -> BodyVelocityCommand:
-        if target.position != self._target_raw:
+        if not self._goal.is_current(target):
             self.reset(obs, target)
         inputs = bound_inputs(obs)
-        goal = self._goal
+        goal = self._goal.position
         if inputs is None or goal is None:
             return BodyVelocityCommand(0.0, 0.0, 0.0, 0.0)
         (px, py, pz), (vx, vy, vz), yaw, yaw_rate = inputs
@@ -45,13 +42,11 @@ class AggressiveController:
         uy = kp * (goal[1] - py) - kd * vy
         uz = kp * (goal[2] - pz) - kd * vz
         ux, uy, uz, _ = saturate_velocity(ux, uy, uz, self._vxy, self._vz)
-        r = self._kyaw * wrap_angle(self._goal_yaw - yaw) - self._kdyaw * yaw_rate
-        rmax = self._rmax
-        r = rmax if r > rmax else (-rmax if r < -rmax else r)
+        r = heading_rate(self._goal.yaw, yaw, yaw_rate, self._kyaw, self._kdyaw, self._rmax)
         bx, by = world_to_body(ux, uy, yaw)
         return BodyVelocityCommand(bx, by, uz, r)
 
     @property
     def state(self) -> ControllerState:
-        g = self._goal or (0.0, 0.0, 0.0)
+        g = self._goal.position or (0.0, 0.0, 0.0)
         return ControllerState("-", 1.0, g, (0.0, 0.0, 0.0))

@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import math
 
-from gcs.control.frames import world_to_body, wrap_angle
+from gcs.control.frames import world_to_body
+from gcs.control.goal import Goal, heading_rate
 from gcs.control.params import CompactParams
-from gcs.control.saturation import bound_angle, bound_dt, bound_inputs, bound_position, saturate_velocity
-from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target, Vec3
+from gcs.control.saturation import bound_dt, bound_inputs, saturate_velocity
+from gcs.types import BodyVelocityCommand, ControllerState, Observation, Target
 
 
 class CompactController:
@@ -39,20 +40,16 @@ class CompactController:
         self._vxy, self._vz, self._rmax, self._max_dt = p.v_max_xy_mps, p.v_max_z_mps, p.yaw_rate_max_radps, p.max_dt_s
         self._kyaw, self._kdyaw = p.kp_yaw_per_s, p.kd_yaw
         self._ix = self._iy = self._iz = 0.0
-        self._target_raw: Vec3 | None = None
-        self._goal: Vec3 | None = None
-        self._goal_yaw = 0.0
+        self._goal = Goal()
 
     def reset(self, obs: Observation, target: Target) -> None:
-        self._target_raw = target.position
-        self._goal = bound_position(target.position)
-        self._goal_yaw = bound_angle(target.yaw)
+        self._goal.set(target)
 
     def step(self, obs: Observation, target: Target, dt: float) -> BodyVelocityCommand:
-        if target.position != self._target_raw:
+        if not self._goal.is_current(target):
             self.reset(obs, target)
         inputs = bound_inputs(obs)
-        goal = self._goal
+        goal = self._goal.position
         if inputs is None or goal is None:
             return BodyVelocityCommand(0.0, 0.0, 0.0, 0.0)
         (px, py, pz), (vx, vy, vz), yaw, yaw_rate = inputs
@@ -79,13 +76,11 @@ class CompactController:
             ix, iy, iz = ix * k, iy * k, iz * k
         self._ix, self._iy, self._iz = ix, iy, iz
 
-        r = self._kyaw * wrap_angle(self._goal_yaw - yaw) - self._kdyaw * yaw_rate
-        rmax = self._rmax
-        r = rmax if r > rmax else (-rmax if r < -rmax else r)
+        r = heading_rate(self._goal.yaw, yaw, yaw_rate, self._kyaw, self._kdyaw, self._rmax)
         bx, by = world_to_body(sx, sy, yaw)
         return BodyVelocityCommand(bx, by, sz, r)
 
     @property
     def state(self) -> ControllerState:
-        g = self._goal or (0.0, 0.0, 0.0)
+        g = self._goal.position or (0.0, 0.0, 0.0)
         return ControllerState("-", 1.0, g, (-self._ix, -self._iy, -self._iz))
