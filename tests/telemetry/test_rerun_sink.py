@@ -162,7 +162,7 @@ def _rows_saved(path: Path, entity: str) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a file still being streamed has no footer yet
             return len(_read(path)[0][entity])
-    except (OSError, ValueError):
+    except (OSError, ValueError, RuntimeError):  # RuntimeError: rerun read a frame still being written
         return 0
 
 
